@@ -1,0 +1,133 @@
+"""The DQN agent: choosing actions and one learning step.
+
+One learning step on a batch (s, a, r, s′, terminated) of the replay memory:
+
+.. math::
+
+    y = r + \\gamma\\,(1 - \\text{terminated})\\,\\max_{a'} Q_{\\bar\\theta}(s', a'),
+    \\qquad L(\\theta) = \\frac{1}{B}\\sum_i \\big(Q_\\theta(s_i, a_i) - y_i\\big)^2
+
+In the paper's setting there is no target network: :math:`\\bar\\theta = \\theta`, the online
+network values s′ too, so Q(s) and Q(s′) come from a single forward pass over the stacked
+batch (cheaper than two). With ``target_update > 0`` a separate target network, copied every
+``target_update`` learning steps, values s′; ``double_dqn`` lets the online network choose a′
+and the target network value it (van Hasselt et al., 2016).
+
+Only ``terminated`` stops the bootstrap. A time-limit truncation is not an end of the task,
+so its next state keeps its value (the paper's code stored it as done: a bug we don't copy).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+import torch
+from torch import nn
+
+from .config import DQNConfig
+from .memory import Batch
+from .networks import QNetwork
+from .seeding import child_seed
+
+__all__ = ["DQNAgent", "torch_threads"]
+
+
+@contextmanager
+def torch_threads(n: int | None) -> Iterator[None]:
+    """Run a block with ``n`` torch intra-op threads, restoring the previous setting after.
+
+    A 4-64-64-2 network on a batch of 64 is too small to split across cores: on the course's
+    2-core machine one thread is ≈ 1.5× faster than two (``benchmarks/bench_train_step.py``).
+    ``None`` leaves torch's setting alone.
+    """
+    previous = torch.get_num_threads()
+    if n is not None:
+        torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
+class DQNAgent:
+    """A Q-network, its optimiser and (optionally) a target network.
+
+    Args:
+        state_dim: observation size.
+        n_actions: number of discrete actions.
+        config: uses ``hidden_sizes``, ``init``, ``learning_rate``, ``gamma``,
+            ``target_update`` and ``double_dqn``.
+        rng: the run's generator; seeds the initial weights and the random actions.
+
+    >>> from dqn_lessons.config import DQNConfig
+    >>> agent = DQNAgent(4, 2, DQNConfig(), np.random.default_rng(0))
+    >>> agent.act(np.zeros(4, dtype=np.float32), epsilon=0.0) in (0, 1)
+    True
+    """
+
+    def __init__(self, state_dim: int, n_actions: int, config: DQNConfig, rng: np.random.Generator):
+        self.n_actions = int(n_actions)
+        self.gamma = float(config.gamma)
+        self.rng = rng
+        generator = torch.Generator().manual_seed(child_seed(rng))
+        self.online = QNetwork(state_dim, n_actions, config.hidden_sizes, config.init, generator)
+        # fused=True: one kernel for the whole Adam update (the fastest on CPU for a small net).
+        self.optimizer = torch.optim.Adam(
+            self.online.parameters(), lr=config.learning_rate, fused=True
+        )
+        self.target_update = int(config.target_update)
+        self.double_dqn = bool(config.double_dqn)
+        self.target: nn.Module | None = None
+        if self.target_update:
+            self.target = copy.deepcopy(self.online).requires_grad_(False)
+        self.learning_steps = 0
+
+    def q_values(self, states: np.ndarray) -> np.ndarray:
+        """Q-values of a batch ``(B, state_dim)`` (or one state) as a numpy array."""
+        with torch.inference_mode():
+            return self.online(torch.as_tensor(states, dtype=torch.float32)).numpy()
+
+    def act(self, state: np.ndarray, epsilon: float) -> int:
+        """ε-greedy action: random with probability ``epsilon``, else argmax_a Q(state, a)."""
+        if self.rng.random() < epsilon:
+            return int(self.rng.integers(self.n_actions))
+        with torch.inference_mode():
+            return int(self.online(torch.from_numpy(state)).argmax())
+
+    def learn(self, batch: Batch) -> float:
+        """One gradient step on ``batch``; returns the loss (mean squared TD error)."""
+        states = torch.from_numpy(batch.states)
+        next_states = torch.from_numpy(batch.next_states)
+        actions = torch.from_numpy(batch.actions).unsqueeze(1)
+        rewards = torch.from_numpy(batch.rewards)
+        not_done = 1.0 - torch.from_numpy(batch.terminated)
+
+        if self.target is None:
+            # One forward for Q(s) and Q(s'): the target network *is* the online network.
+            q_all = self.online(torch.cat((states, next_states)))
+            q, q_next = q_all[: len(states)], q_all[len(states) :].detach()
+            next_value = q_next.max(dim=1).values
+        else:
+            q = self.online(states)
+            with torch.no_grad():
+                q_next_target = self.target(next_states)
+                if self.double_dqn:
+                    best = self.online(next_states).argmax(dim=1, keepdim=True)
+                    next_value = q_next_target.gather(1, best).squeeze(1)
+                else:
+                    next_value = q_next_target.max(dim=1).values
+        target = rewards + self.gamma * not_done * next_value
+        q_taken = q.gather(1, actions).squeeze(1)
+        loss = torch.mean((q_taken - target) ** 2)
+
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step()
+
+        self.learning_steps += 1
+        if self.target is not None and self.learning_steps % self.target_update == 0:
+            self.target.load_state_dict(self.online.state_dict())
+        return float(loss.detach())

@@ -1,0 +1,236 @@
+"""Configuration of a DQN training run, and the paper's configurations (Table 1).
+
+``DQNConfig`` is a frozen dataclass: a variant is made with ``dataclasses.replace``, never by
+mutating a shared object. Every field is documented where it is declared.
+
+>>> from dataclasses import replace
+>>> cfg = PAPER_CONFIGS["cl1"]
+>>> cfg.memory_size, cfg.batch_size, cfg.gamma, cfg.hidden_sizes
+(2000, 64, 0.95, (64, 64))
+>>> replace(cfg, seed=3).seed
+3
+>>> sorted(PAPER_CONFIGS)
+['cl1', 'modE', 'norm4', 'norm8', 'quant', 'rec4', 'rec8']
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+__all__ = ["DQNConfig", "PAPER_CONFIGS", "MEMORIES", "WEIGHTINGS", "EXPLORATIONS"]
+
+MEMORIES = ("uniform", "quantile", "cluster")
+WEIGHTINGS = ("uniform", "normalised", "reciprocal")
+DISTANCES = ("transition", "state")
+BINNINGS = ("rank", "width")
+EXPLORATIONS = ("epsilon", "modified")
+EPSILON_MODES = ("linear", "geometric")
+INITS = ("he_uniform", "torch_default")
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Everything that defines one training run. Defaults are the paper's plain DQN (cl1)."""
+
+    name: str = "cl1"
+    """A label for plots and result files."""
+
+    seed: int = 0
+    """Seed of every random choice in the run (environment, exploration, memory, weights)."""
+
+    episodes: int = 1000
+    """Stop after this many completed episodes ..."""
+
+    max_steps: int | None = None
+    """... or after this many environment steps, whichever comes first (None: no step cap).
+    An episode cut short by ``max_steps`` is not counted in the scores."""
+
+    max_episode_steps: int = 4000
+    """Time limit of one episode (the paper raised CartPole's 500 to 4000)."""
+
+    final_reward: float = 0.0
+    """Reward of the terminating step (the paper: 0 instead of gymnasium's 1)."""
+
+    memory: str = "uniform"
+    """Replay memory: ``"uniform"`` (ReplayMemory), ``"quantile"`` or ``"cluster"``."""
+
+    memory_size: int = 2000
+    """Capacity of the replay memory, in transitions."""
+
+    batch_size: int = 64
+    """Transitions per learning step."""
+
+    n_clusters: int = 1
+    """Clusters of a ``"cluster"`` memory (the paper: 4 or 8)."""
+
+    weighting: str = "uniform"
+    """How a cluster memory shares the batch: ``"uniform"``, ``"normalised"`` or ``"reciprocal"``."""
+
+    distance_on: str = "transition"
+    """What a cluster memory measures distance on when adding: the whole transition
+    (the paper and its code) or only the ``"state"``."""
+
+    quantile_binning: str = "rank"
+    """Bins of a quantile memory: equal-count ``"rank"`` bins, or the paper's code's
+    equal-``"width"`` bins."""
+
+    learning_starts: int = 1000
+    """Learning (and ε decay) begins once the memory holds this many transitions; until then
+    every action is random. The same rule holds for every memory type: a cluster memory draws
+    with replacement, so it can sample as soon as any cluster is non-empty (the paper's code
+    instead waited until each of the k clusters held 1000/k)."""
+
+    train_every: int = 1
+    """One gradient step every ``train_every`` environment steps (the paper: 1)."""
+
+    gamma: float = 0.95
+    """Discount factor γ of the Bellman target."""
+
+    learning_rate: float = 1e-3
+    """Adam's learning rate (Keras' default, which the paper's code used)."""
+
+    hidden_sizes: tuple[int, ...] = (64, 64)
+    """Hidden layers of the Q-network (the paper's text: 2 × 64 ReLU; its code: 3 × 64)."""
+
+    init: str = "he_uniform"
+    """Weight initialisation: ``"he_uniform"`` (the paper's code) or ``"torch_default"``."""
+
+    exploration: str = "epsilon"
+    """``"epsilon"`` (EpsilonGreedy) or ``"modified"`` (the paper's ModifiedEpsilonGreedy)."""
+
+    epsilon_start: float = 1.0
+    """ε when learning begins."""
+
+    epsilon_min: float = 0.001
+    """Floor of the decaying ε."""
+
+    epsilon_decay: float = 0.001
+    """Per learning step, ε ← max(ε_min, ε·(1 − decay))."""
+
+    epsilon_max: float = 0.1
+    """Ceiling of the modified schedule's rise (ignored by ``"epsilon"``)."""
+
+    epsilon_increment: float = 0.001
+    """Step of the modified schedule's rise: added (linear) or a factor 1 + increment (geometric)."""
+
+    epsilon_mode: str = "linear"
+    """Shape of the modified schedule's rise: ``"linear"`` (the paper's text) or ``"geometric"``
+    (its code)."""
+
+    target_update: int = 0
+    """Copy the online network into a target network every this many learning steps
+    (0: no target network, the paper's setting: the target uses the online network)."""
+
+    double_dqn: bool = False
+    """Double DQN target: the online network picks a′, the target network values it
+    (needs ``target_update > 0``)."""
+
+    def __post_init__(self) -> None:
+        _check_int("seed", self.seed, 0)
+        _check_int("episodes", self.episodes, 1)
+        if self.max_steps is not None:
+            _check_int("max_steps", self.max_steps, 1)
+        _check_int("max_episode_steps", self.max_episode_steps, 1)
+        _check_int("memory_size", self.memory_size, 1)
+        _check_int("batch_size", self.batch_size, 1)
+        _check_int("n_clusters", self.n_clusters, 1, self.memory_size)
+        _check_int("learning_starts", self.learning_starts, 1, self.memory_size)
+        _check_int("train_every", self.train_every, 1)
+        _check_int("target_update", self.target_update, 0)
+        _check_choice("memory", self.memory, MEMORIES)
+        _check_choice("weighting", self.weighting, WEIGHTINGS)
+        _check_choice("distance_on", self.distance_on, DISTANCES)
+        _check_choice("quantile_binning", self.quantile_binning, BINNINGS)
+        _check_choice("exploration", self.exploration, EXPLORATIONS)
+        _check_choice("epsilon_mode", self.epsilon_mode, EPSILON_MODES)
+        _check_choice("init", self.init, INITS)
+        if self.memory == "uniform" and self.n_clusters != 1:
+            raise ValueError(
+                f"n_clusters must be 1 unless memory='cluster', got {self.n_clusters} with "
+                f"memory={self.memory!r}"
+            )
+        if self.weighting != "uniform" and self.memory != "cluster":
+            raise ValueError(
+                f"weighting={self.weighting!r} needs memory='cluster', got memory={self.memory!r}"
+            )
+        if self.double_dqn and self.target_update == 0:
+            raise ValueError("double_dqn=True needs a target network: set target_update >= 1")
+        if self.learning_starts < self.batch_size and self.memory != "cluster":
+            raise ValueError(
+                f"learning_starts must be >= batch_size ({self.batch_size}), "
+                f"got {self.learning_starts}"
+            )
+        if not (isinstance(self.hidden_sizes, tuple) and self.hidden_sizes) or any(
+            isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.hidden_sizes
+        ):
+            raise ValueError(
+                f"hidden_sizes must be a non-empty tuple of ints >= 1, got {self.hidden_sizes!r}"
+            )
+        _check_float("gamma", self.gamma, 0.0, 1.0)
+        _check_float("learning_rate", self.learning_rate, 0.0, math.inf, low_open=True)
+        _check_float("final_reward", self.final_reward, -math.inf, math.inf)
+        for name in ("epsilon_start", "epsilon_min", "epsilon_max"):
+            _check_float(name, getattr(self, name), 0.0, 1.0)
+        _check_float("epsilon_decay", self.epsilon_decay, 0.0, 1.0, high_open=True)
+        _check_float("epsilon_increment", self.epsilon_increment, 0.0, math.inf)
+        if self.epsilon_min > self.epsilon_start:
+            raise ValueError(
+                f"epsilon_min must be <= epsilon_start ({self.epsilon_start}), "
+                f"got {self.epsilon_min}"
+            )
+        if self.epsilon_max < self.epsilon_min:
+            raise ValueError(
+                f"epsilon_max must be >= epsilon_min ({self.epsilon_min}), got {self.epsilon_max}"
+            )
+
+    def describe(self) -> str:
+        """One line per field that differs from the defaults (cl1)."""
+        default = DQNConfig()
+        lines = [
+            f"{f.name} = {getattr(self, f.name)!r}"
+            for f in fields(self)
+            if getattr(self, f.name) != getattr(default, f.name)
+        ]
+        return "\n".join(lines) or "the paper's plain DQN (cl1) defaults"
+
+
+def _check_int(name: str, value, low: int, high: int | None = None) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{name} must be an int, got {value!r}")
+    if value < low or (high is not None and value > high):
+        allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise ValueError(f"{name} must be {allowed}, got {value}")
+
+
+def _check_float(
+    name: str, value, low: float, high: float, low_open: bool = False, high_open: bool = False
+) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if value < low or value > high or (low_open and value == low) or (high_open and value == high):
+        left, right = "(" if low_open else "[", ")" if high_open else "]"
+        raise ValueError(f"{name} must be in {left}{low}, {high}{right}, got {value}")
+
+
+def _check_choice(name: str, value, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+
+
+_CL1 = DQNConfig(name="cl1")
+
+PAPER_CONFIGS: dict[str, DQNConfig] = {
+    "cl1": _CL1,
+    # Modified ε-greedy: the rise toward ε_max = 0.1 once an episode passes the average score.
+    "modE": replace(_CL1, name="modE", exploration="modified", epsilon_max=0.1),
+    # Quantile sampling: 64 / 4 features = 16 rank bins per feature.
+    "quant": replace(_CL1, name="quant", memory="quantile"),
+    "rec4": replace(_CL1, name="rec4", memory="cluster", n_clusters=4, weighting="reciprocal"),
+    "rec8": replace(_CL1, name="rec8", memory="cluster", n_clusters=8, weighting="reciprocal"),
+    "norm4": replace(_CL1, name="norm4", memory="cluster", n_clusters=4, weighting="normalised"),
+    "norm8": replace(_CL1, name="norm8", memory="cluster", n_clusters=8, weighting="normalised"),
+}
+"""Table 1 of the paper. Shared by all: memory 2000, batch 64, γ 0.95, Adam, 2 × 64 ReLU,
+ε decay 0.001 per learning step to a floor of 0.001, CartPole with 4000-step episodes and a
+final reward of 0, learning after 1000 stored transitions (the paper's code)."""

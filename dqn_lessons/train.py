@@ -1,0 +1,203 @@
+"""The training loop of the course: one agent, one CartPole, one memory.
+
+It reads like the algorithm of lesson 03 — act, step, store, sample, learn — and is the one
+loop every lesson uses; the memory and the exploration schedule are chosen by the config.
+
+Rules (the paper's public code, see DESIGN.md):
+
+* until the memory holds ``learning_starts`` transitions every action is random and nothing
+  is learned; from then on, every environment step is a learning step: ε comes from the
+  schedule (which decays per learning step) and one gradient step is taken every
+  ``train_every`` environment steps;
+* the score of an episode is its length (steps); training stops after ``episodes`` completed
+  episodes or ``max_steps`` environment steps, whichever comes first, and an episode cut short
+  by ``max_steps`` is not counted;
+* the weighted cluster memories are given the agent's current state when sampling.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from .agent import DQNAgent, torch_threads
+from .config import DQNConfig
+from .envs import make_cartpole
+from .exploration import EpsilonGreedy, ModifiedEpsilonGreedy
+from .memory import ClusterMemory, QuantileMemory, ReplayMemory
+from .seeding import as_generator, child_seed
+
+__all__ = ["TrainResult", "train", "build_memory", "build_exploration"]
+
+
+@dataclass
+class TrainResult:
+    """What a training run returns.
+
+    Attributes:
+        config: the run's configuration.
+        scores: ``(episodes,)`` int64, the length of each completed episode.
+        epsilons: ``(episodes,)`` float64, the ε of each episode's last step (1.0 before
+            learning starts).
+        losses: ``(episodes,)`` float64, the mean loss of the episode's learning steps
+            (``nan`` for episodes that ended before learning started).
+        steps: environment steps taken in all (including a final, uncounted episode).
+        seconds: wall-clock time of the run.
+        learning_started: index of the first episode with a learning step (``-1`` if never).
+        agent: the trained agent (its network can be evaluated or shown playing).
+        memory: the replay memory at the end of the run.
+        visited_states: ``(steps, 4)`` float32 of every state the agent acted in, if
+            ``record_states=True`` was passed, else ``None``.
+    """
+
+    config: DQNConfig
+    scores: np.ndarray
+    epsilons: np.ndarray
+    losses: np.ndarray
+    steps: int
+    seconds: float
+    learning_started: int
+    agent: DQNAgent = field(repr=False)
+    memory: object = field(repr=False)
+    visited_states: np.ndarray | None = field(default=None, repr=False)
+
+
+def build_memory(config: DQNConfig, state_dim: int, rng: np.random.Generator):
+    """The replay memory the config asks for, drawing from ``rng``."""
+    if config.memory == "uniform":
+        return ReplayMemory(config.memory_size, state_dim, seed=rng)
+    if config.memory == "quantile":
+        return QuantileMemory(
+            config.memory_size, state_dim, seed=rng, binning=config.quantile_binning
+        )
+    return ClusterMemory(
+        config.memory_size,
+        state_dim,
+        n_clusters=config.n_clusters,
+        weighting=config.weighting,
+        distance_on=config.distance_on,
+        seed=rng,
+    )
+
+
+def build_exploration(config: DQNConfig) -> EpsilonGreedy:
+    """The ε schedule the config asks for."""
+    if config.exploration == "modified":
+        return ModifiedEpsilonGreedy(
+            start=config.epsilon_start,
+            minimum=config.epsilon_min,
+            maximum=config.epsilon_max,
+            decay=config.epsilon_decay,
+            increment=config.epsilon_increment,
+            mode=config.epsilon_mode,
+        )
+    return EpsilonGreedy(
+        start=config.epsilon_start, minimum=config.epsilon_min, decay=config.epsilon_decay
+    )
+
+
+def train(
+    config: DQNConfig, progress: bool = True, record_states: bool = False, threads: int | None = 1
+) -> TrainResult:
+    """Train one DQN agent on the paper's CartPole.
+
+    Args:
+        config: the run (``PAPER_CONFIGS[name]`` or a ``dataclasses.replace`` of one).
+        progress: show a ``tqdm.auto`` progress bar over episodes.
+        record_states: keep every visited state (for lesson 03's memory inspection).
+        threads: torch threads during the run (1 is fastest for this small network; the
+            previous setting is restored afterwards; None leaves it alone).
+
+    Returns:
+        A :class:`TrainResult`. The same config (and seed) gives the same scores.
+
+    >>> from dataclasses import replace
+    >>> from dqn_lessons.config import PAPER_CONFIGS
+    >>> tiny = replace(PAPER_CONFIGS["cl1"], episodes=5, learning_starts=64)
+    >>> result = train(tiny, progress=False)
+    >>> len(result.scores), bool((result.scores >= 1).all())
+    (5, True)
+    """
+    if not isinstance(config, DQNConfig):
+        raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
+    with torch_threads(threads):
+        return _train(config, progress, record_states)
+
+
+def _train(config: DQNConfig, progress: bool, record_states: bool) -> TrainResult:
+    rng = as_generator(config.seed)
+    env = make_cartpole(config.max_episode_steps, config.final_reward)
+    state_dim = env.observation_space.shape[0]
+    agent = DQNAgent(state_dim, int(env.action_space.n), config, rng)
+    memory = build_memory(config, state_dim, rng)
+    exploration = build_exploration(config)
+    wants_state = config.memory == "cluster" and config.weighting != "uniform"
+    max_steps = config.max_steps if config.max_steps is not None else np.inf
+
+    scores: list[int] = []
+    epsilons: list[float] = []
+    losses: list[float] = []
+    visited: list[np.ndarray] = []
+    learning_started = -1
+    total_steps = 0
+    start_time = time.perf_counter()
+    bar = tqdm(total=config.episodes, desc=config.name, disable=not progress, unit="episode")
+
+    state, _ = env.reset(seed=child_seed(rng))
+    while len(scores) < config.episodes and total_steps < max_steps:
+        steps_in_episode, loss_sum, loss_count, epsilon = 0, 0.0, 0, 1.0
+        done = False
+        while not done and total_steps < max_steps:
+            learning = len(memory) >= config.learning_starts
+            # 1. act: ε-greedy (purely random until learning starts)
+            if learning:
+                epsilon = exploration.step(steps_in_episode)
+            action = agent.act(state, epsilon)
+            if record_states:
+                visited.append(state)
+            # 2. step the environment
+            next_state, reward, terminated, truncated, _ = env.step(action)
+            # 3. store: only a real termination stops the bootstrap, never the time limit
+            memory.add(state, action, reward, next_state, terminated)
+            total_steps += 1
+            steps_in_episode += 1
+            # 4. sample and learn
+            if learning and total_steps % config.train_every == 0:
+                batch = memory.sample(config.batch_size, state=next_state if wants_state else None)
+                loss_sum += agent.learn(batch)
+                loss_count += 1
+            state = next_state
+            done = terminated or truncated
+        if not done:
+            break  # cut short by max_steps: not a real episode, not counted
+        # 5. the episode is over
+        exploration.end_episode(steps_in_episode)
+        if loss_count and learning_started < 0:
+            learning_started = len(scores)
+        scores.append(steps_in_episode)
+        epsilons.append(epsilon)
+        losses.append(loss_sum / loss_count if loss_count else np.nan)
+        state, _ = env.reset()
+        bar.update(1)
+        if progress and len(scores) % 10 == 0:
+            bar.set_postfix(avg100=f"{np.mean(scores[-100:]):.0f}", eps=f"{epsilon:.3f}")
+    bar.close()
+    env.close()
+
+    return TrainResult(
+        config=config,
+        scores=np.asarray(scores, dtype=np.int64),
+        epsilons=np.asarray(epsilons, dtype=np.float64),
+        losses=np.asarray(losses, dtype=np.float64),
+        steps=total_steps,
+        seconds=time.perf_counter() - start_time,
+        learning_started=learning_started,
+        agent=agent,
+        memory=memory,
+        visited_states=np.asarray(visited, dtype=np.float32).reshape(-1, state_dim)
+        if record_states
+        else None,
+    )

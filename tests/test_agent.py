@@ -1,0 +1,107 @@
+import copy
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from dqn_lessons.agent import DQNAgent, torch_threads
+from dqn_lessons.config import DQNConfig
+from dqn_lessons.memory import Batch
+
+
+def make_batch(rng, n=64, terminated_fraction=0.2):
+    return Batch(
+        states=rng.normal(size=(n, 4)).astype(np.float32),
+        actions=rng.integers(0, 2, size=n).astype(np.int64),
+        rewards=np.ones(n, dtype=np.float32),
+        next_states=rng.normal(size=(n, 4)).astype(np.float32),
+        terminated=(rng.random(n) < terminated_fraction).astype(np.float32),
+        indices=np.arange(n, dtype=np.int64),
+        weights=None,
+    )
+
+
+def reference_loss(net, batch, gamma, target_net=None, double=False):
+    """The DQN loss written out with two separate forwards (the textbook way)."""
+    s, s2 = torch.from_numpy(batch.states), torch.from_numpy(batch.next_states)
+    with torch.no_grad():
+        if target_net is None:
+            next_value = net(s2).max(1).values
+        elif double:
+            best = net(s2).argmax(1, keepdim=True)
+            next_value = target_net(s2).gather(1, best).squeeze(1)
+        else:
+            next_value = target_net(s2).max(1).values
+        y = torch.from_numpy(batch.rewards) + gamma * (
+            1 - torch.from_numpy(batch.terminated)
+        ) * next_value
+    q = net(s).gather(1, torch.from_numpy(batch.actions).unsqueeze(1)).squeeze(1)
+    return torch.mean((q - y) ** 2)
+
+
+@pytest.mark.parametrize(
+    "config",
+    [DQNConfig(), DQNConfig(target_update=10), DQNConfig(target_update=10, double_dqn=True)],
+    ids=["paper", "target", "double"],
+)
+def test_learning_step_equals_textbook_step(config):
+    rng = np.random.default_rng(0)
+    agent = DQNAgent(4, 2, config, np.random.default_rng(1))
+    batch = make_batch(rng)
+    net = copy.deepcopy(agent.online)
+    target = copy.deepcopy(agent.target) if agent.target is not None else None
+    optimizer = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
+    expected = reference_loss(net, batch, config.gamma, target, config.double_dqn)
+    optimizer.zero_grad()
+    expected.backward()
+    optimizer.step()
+
+    loss = agent.learn(batch)
+    assert loss == pytest.approx(float(expected.detach()), rel=1e-5)
+    for pa, pb in zip(agent.online.parameters(), net.parameters(), strict=True):
+        torch.testing.assert_close(pa, pb, rtol=1e-5, atol=1e-6)
+
+
+def test_terminated_transitions_do_not_bootstrap():
+    agent = DQNAgent(4, 2, DQNConfig(gamma=0.95), np.random.default_rng(0))
+    batch = make_batch(np.random.default_rng(2), terminated_fraction=1.0)
+    # with every transition terminated the target is the reward alone
+    q = agent.q_values(batch.states)[np.arange(64), batch.actions]
+    expected = np.mean((q - batch.rewards) ** 2)
+    assert agent.learn(batch) == pytest.approx(expected, rel=1e-5)
+
+
+def test_target_network_is_copied_every_target_update_steps():
+    agent = DQNAgent(4, 2, DQNConfig(target_update=3), np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    start = [p.clone() for p in agent.target.parameters()]
+    agent.learn(make_batch(rng))
+    agent.learn(make_batch(rng))
+    assert all(torch.equal(a, b) for a, b in zip(start, agent.target.parameters(), strict=True))
+    agent.learn(make_batch(rng))
+    for a, b in zip(agent.online.parameters(), agent.target.parameters(), strict=True):
+        assert torch.equal(a, b)
+
+
+def test_act_greedy_and_random():
+    agent = DQNAgent(4, 2, DQNConfig(), np.random.default_rng(0))
+    state = np.array([0.01, 0.0, -0.02, 0.0], dtype=np.float32)
+    greedy = int(np.argmax(agent.q_values(state)))
+    assert all(agent.act(state, 0.0) == greedy for _ in range(20))
+    actions = {agent.act(state, 1.0) for _ in range(100)}
+    assert actions == {0, 1}
+
+
+def test_same_seed_same_weights():
+    a = DQNAgent(4, 2, DQNConfig(), np.random.default_rng(5))
+    b = DQNAgent(4, 2, replace(DQNConfig(), name="other"), np.random.default_rng(5))
+    for pa, pb in zip(a.online.parameters(), b.online.parameters(), strict=True):
+        assert torch.equal(pa, pb)
+
+
+def test_torch_threads_restores_setting():
+    before = torch.get_num_threads()
+    with torch_threads(1):
+        assert torch.get_num_threads() == 1
+    assert torch.get_num_threads() == before

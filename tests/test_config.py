@@ -1,0 +1,93 @@
+import dataclasses
+
+import pytest
+
+from dqn_lessons.config import PAPER_CONFIGS, DQNConfig
+
+
+def test_paper_config_names():
+    assert PAPER_CONFIGS.keys() == {"cl1", "modE", "quant", "rec4", "rec8", "norm4", "norm8"}
+    for name, config in PAPER_CONFIGS.items():
+        assert config.name == name
+
+
+def test_cl1_is_table_1():
+    c = PAPER_CONFIGS["cl1"]
+    assert (c.memory_size, c.batch_size, c.gamma, c.learning_rate) == (2000, 64, 0.95, 1e-3)
+    assert (c.epsilon_start, c.epsilon_decay, c.epsilon_min) == (1.0, 0.001, 0.001)
+    assert (c.learning_starts, c.train_every, c.max_episode_steps, c.final_reward) == (
+        1000, 1, 4000, 0.0,
+    )
+    assert c.hidden_sizes == (64, 64) and c.target_update == 0 and not c.double_dqn
+    assert c.memory == "uniform" and c.exploration == "epsilon"
+
+
+def test_variants_differ_only_where_table_1_says():
+    cl1 = PAPER_CONFIGS["cl1"]
+    expected = {
+        "modE": {"exploration": "modified"},  # epsilon_max = 0.1 is the default
+        "quant": {"memory": "quantile"},
+        "rec4": {"memory": "cluster", "n_clusters": 4, "weighting": "reciprocal"},
+        "rec8": {"memory": "cluster", "n_clusters": 8, "weighting": "reciprocal"},
+        "norm4": {"memory": "cluster", "n_clusters": 4, "weighting": "normalised"},
+        "norm8": {"memory": "cluster", "n_clusters": 8, "weighting": "normalised"},
+    }
+    for name, changes in expected.items():
+        config = PAPER_CONFIGS[name]
+        differing = {
+            f.name: getattr(config, f.name)
+            for f in dataclasses.fields(config)
+            if getattr(config, f.name) != getattr(cl1, f.name) and f.name != "name"
+        }
+        assert differing == changes, name
+
+
+def test_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        PAPER_CONFIGS["cl1"].gamma = 0.9
+
+
+def test_every_field_is_documented():
+    import inspect
+
+    source = inspect.getsource(DQNConfig)
+    for field in dataclasses.fields(DQNConfig):
+        block = source.split(f"    {field.name}:", 1)[1].split("\n", 2)
+        assert block[1].strip().startswith('"""'), f"{field.name} has no docstring"
+
+
+@pytest.mark.parametrize(
+    ("changes", "name"),
+    [
+        ({"memory": "ring"}, "memory"),
+        ({"weighting": "softmax", "memory": "cluster"}, "weighting"),
+        ({"weighting": "normalised"}, "weighting"),
+        ({"n_clusters": 0, "memory": "cluster"}, "n_clusters"),
+        ({"n_clusters": 2001, "memory": "cluster"}, "n_clusters"),
+        ({"n_clusters": 4}, "n_clusters"),
+        ({"gamma": 1.5}, "gamma"),
+        ({"gamma": float("nan")}, "gamma"),
+        ({"learning_rate": 0.0}, "learning_rate"),
+        ({"batch_size": 0}, "batch_size"),
+        ({"seed": -1}, "seed"),
+        ({"episodes": 0}, "episodes"),
+        ({"max_steps": 0}, "max_steps"),
+        ({"epsilon_max": 0.0001}, "epsilon_max"),
+        ({"epsilon_mode": "cubic"}, "epsilon_mode"),
+        ({"exploration": "boltzmann"}, "exploration"),
+        ({"hidden_sizes": (64, 0)}, "hidden_sizes"),
+        ({"hidden_sizes": [64]}, "hidden_sizes"),
+        ({"double_dqn": True}, "double_dqn"),
+        ({"learning_starts": 10}, "learning_starts"),
+        ({"learning_starts": 5000}, "learning_starts"),
+        ({"distance_on": "action", "memory": "cluster"}, "distance_on"),
+    ],
+)
+def test_bad_config_raises_naming_the_field(changes, name):
+    with pytest.raises(ValueError, match=name):
+        dataclasses.replace(PAPER_CONFIGS["cl1"], **changes)
+
+
+def test_describe_lists_changes():
+    assert "n_clusters = 8" in PAPER_CONFIGS["norm8"].describe()
+    assert "defaults" in PAPER_CONFIGS["cl1"].describe()

@@ -1,0 +1,83 @@
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from dqn_lessons.config import PAPER_CONFIGS, DQNConfig
+from dqn_lessons.train import build_exploration, build_memory, train
+
+TINY = dict(episodes=10**6, max_steps=1500, learning_starts=200, memory_size=400)
+
+
+def test_same_config_and_seed_give_identical_runs():
+    config = replace(PAPER_CONFIGS["cl1"], **TINY, seed=3)
+    a, b = train(config, progress=False), train(config, progress=False)
+    np.testing.assert_array_equal(a.scores, b.scores)
+    np.testing.assert_array_equal(a.epsilons, b.epsilons)
+    np.testing.assert_array_equal(a.losses, b.losses)
+    other = train(replace(config, seed=4), progress=False)
+    assert not np.array_equal(a.scores, other.scores)
+
+
+@pytest.mark.parametrize("name", sorted(PAPER_CONFIGS))
+def test_every_paper_config_runs_in_quick_mode(name):
+    config = replace(PAPER_CONFIGS[name], **TINY)
+    result = train(config, progress=False)
+    assert result.steps == 1500
+    assert len(result.scores) == len(result.epsilons) == len(result.losses) >= 1
+    assert result.scores.sum() <= result.steps
+    assert result.learning_started >= 0
+    learned = result.losses[result.learning_started :]
+    assert np.isfinite(learned).all()
+    assert np.isnan(result.losses[: result.learning_started]).all()
+    assert 0.001 <= result.epsilons.min() <= result.epsilons.max() <= 1.0
+
+
+def test_episodes_budget_and_max_steps_cut():
+    by_episodes = train(replace(PAPER_CONFIGS["cl1"], episodes=7, learning_starts=64), False)
+    assert len(by_episodes.scores) == 7
+    assert by_episodes.scores.sum() == by_episodes.steps
+    cut = train(replace(PAPER_CONFIGS["cl1"], episodes=10**6, max_steps=500), progress=False)
+    # the episode running when max_steps hit is not counted
+    assert cut.steps == 500 and cut.scores.sum() < 500
+
+
+def test_epsilon_is_one_until_learning_starts():
+    result = train(replace(PAPER_CONFIGS["cl1"], **TINY), progress=False)
+    assert (result.epsilons[: result.learning_started] == 1.0).all()
+    assert np.cumsum(result.scores)[result.learning_started - 1] < TINY["learning_starts"] + 1
+
+
+def test_record_states():
+    result = train(replace(PAPER_CONFIGS["cl1"], episodes=3), progress=False, record_states=True)
+    assert result.visited_states.shape == (result.steps, 4)
+    assert train(replace(PAPER_CONFIGS["cl1"], episodes=1), False).visited_states is None
+
+
+def test_builders_follow_the_config():
+    rng = np.random.default_rng(0)
+    assert type(build_memory(PAPER_CONFIGS["quant"], 4, rng)).__name__ == "QuantileMemory"
+    memory = build_memory(PAPER_CONFIGS["norm8"], 4, rng)
+    assert type(memory).__name__ == "ClusterMemory" and memory.n_clusters == 8
+    assert type(build_exploration(PAPER_CONFIGS["modE"])).__name__ == "ModifiedEpsilonGreedy"
+
+
+def test_bad_config_type():
+    with pytest.raises(ValueError, match="config"):
+        train({"name": "cl1"})
+
+
+@pytest.mark.slow
+def test_the_papers_plain_dqn_learns():
+    """cl1 clearly beats a random policy (≈ 22 steps) within 40 000 steps, seed 0."""
+    result = train(replace(PAPER_CONFIGS["cl1"], episodes=10**6, max_steps=40_000), False)
+    late = result.scores[len(result.scores) // 2 :]
+    assert late.mean() >= 100, f"mean score {late.mean():.0f} over the second half of episodes"
+
+
+def test_random_policy_baseline_is_low():
+    """What 'clearly beats random' means: a random CartPole policy lasts ≈ 22 steps."""
+    config = replace(DQNConfig(), episodes=30, learning_starts=2000)  # never learns
+    result = train(config, progress=False)
+    assert result.learning_started == -1
+    assert result.scores.mean() < 40
