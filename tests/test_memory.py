@@ -1,0 +1,592 @@
+"""Tests for dqn_lessons.memory: shared behaviour over every memory, then each memory alone."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dqn_lessons.memory import (
+    Batch,
+    ClusterMemory,
+    QuantileMemory,
+    ReplayMemory,
+    largest_remainder_shares,
+    normalised_weights,
+    reciprocal_weights,
+)
+
+STATE_DIM = 4
+FEW = settings(max_examples=40, deadline=None)
+
+# Every memory configuration, built as factory(capacity, seed).
+FACTORIES = {
+    "replay": lambda capacity, seed: ReplayMemory(capacity, STATE_DIM, seed=seed),
+    "quantile_rank": lambda capacity, seed: QuantileMemory(capacity, STATE_DIM, seed=seed),
+    "quantile_width": lambda capacity, seed: QuantileMemory(
+        capacity, STATE_DIM, seed=seed, binning="width"
+    ),
+    "cluster_uniform": lambda capacity, seed: ClusterMemory(
+        capacity, STATE_DIM, n_clusters=min(4, capacity), seed=seed
+    ),
+    "cluster_normalised": lambda capacity, seed: ClusterMemory(
+        capacity, STATE_DIM, n_clusters=min(4, capacity), weighting="normalised", seed=seed
+    ),
+    "cluster_reciprocal": lambda capacity, seed: ClusterMemory(
+        capacity, STATE_DIM, n_clusters=min(4, capacity), weighting="reciprocal", seed=seed
+    ),
+    "cluster_state_distance": lambda capacity, seed: ClusterMemory(
+        capacity, STATE_DIM, n_clusters=min(3, capacity), distance_on="state", seed=seed
+    ),
+}
+ALL = pytest.mark.parametrize("kind", list(FACTORIES))
+CURRENT_STATE = np.zeros(STATE_DIM, dtype=np.float32)
+
+
+def fill(memory, n: int, seed: int = 0, start_id: int = 0) -> np.ndarray:
+    """Add n random transitions whose reward is a unique id; return their states."""
+    rng = np.random.default_rng(seed)
+    states = rng.normal(size=(n, STATE_DIM)).astype(np.float32)
+    for i, state in enumerate(states):
+        memory.add(state, int(rng.integers(2)), float(start_id + i), -state, bool(i % 7 == 0))
+    return states
+
+
+def draw(memory, batch_size: int) -> Batch:
+    return memory.sample(batch_size, state=CURRENT_STATE)
+
+
+# ----------------------------------------------------------------------------------------------
+# Shared behaviour
+# ----------------------------------------------------------------------------------------------
+
+
+@ALL
+def test_batch_has_documented_shapes_and_dtypes(kind):
+    memory = FACTORIES[kind](100, 0)
+    fill(memory, 50)
+    batch = draw(memory, 16)
+    assert isinstance(batch, Batch)
+    assert batch.states.shape == (16, STATE_DIM) and batch.states.dtype == np.float32
+    assert batch.next_states.shape == (16, STATE_DIM) and batch.next_states.dtype == np.float32
+    assert batch.actions.shape == (16,) and batch.actions.dtype == np.int64
+    assert batch.rewards.shape == (16,) and batch.rewards.dtype == np.float32
+    assert batch.terminated.shape == (16,) and batch.terminated.dtype == np.float32
+    assert batch.indices.shape == (16,) and batch.indices.dtype == np.int64
+    assert batch.weights is None
+    assert set(np.unique(batch.terminated)) <= {0.0, 1.0}
+
+
+@ALL
+def test_a_batch_row_is_one_stored_transition(kind):
+    memory = FACTORIES[kind](100, 0)
+    fill(memory, 60)
+    batch = draw(memory, 32)
+    np.testing.assert_array_equal(batch.next_states, -batch.states)  # added as (s, -s)
+    ids = batch.rewards.astype(int)
+    np.testing.assert_array_equal(batch.terminated, (ids % 7 == 0).astype(np.float32))
+
+
+@ALL
+def test_terminated_is_stored_as_one(kind):
+    memory = FACTORIES[kind](10, 0)
+    for _ in range(3):
+        memory.add(np.ones(STATE_DIM), 0, 0.0, np.ones(STATE_DIM), True)
+    assert draw(memory, 2).terminated.tolist() == [1.0, 1.0]
+
+
+@ALL
+def test_same_seed_gives_same_batches(kind):
+    batches = []
+    for _ in range(2):
+        memory = FACTORIES[kind](200, 123)
+        fill(memory, 300)
+        batches.append([draw(memory, 24) for _ in range(3)])
+    for first, second in zip(*batches, strict=True):
+        for a, b in zip(first[:6], second[:6], strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+@ALL
+def test_sampling_an_empty_memory_raises(kind):
+    with pytest.raises(ValueError, match="empty"):
+        draw(FACTORIES[kind](10, 0), 1)
+
+
+@ALL
+@pytest.mark.parametrize("batch_size", [0, -3, 2.5, True, "8"])
+def test_bad_batch_size_raises(kind, batch_size):
+    memory = FACTORIES[kind](10, 0)
+    fill(memory, 10)
+    with pytest.raises(ValueError, match="batch_size"):
+        draw(memory, batch_size)
+
+
+BAD_TRANSITIONS = [
+    ("state", dict(state=np.zeros(3))),
+    ("state", dict(state=np.zeros((2, STATE_DIM)))),
+    ("state", dict(state=[0.0, np.nan, 0.0, 0.0])),
+    ("state", dict(state="abcd")),
+    ("next_state", dict(next_state=[0.0, 0.0, np.inf, 0.0])),
+    ("next_state", dict(next_state=np.zeros(5))),
+    ("reward", dict(reward=np.nan)),
+    ("reward", dict(reward=-np.inf)),
+    ("reward", dict(reward="one")),
+    ("action", dict(action=-1)),
+    ("action", dict(action=1.0)),
+    ("action", dict(action=True)),
+    ("terminated", dict(terminated=2)),
+    ("terminated", dict(terminated="yes")),
+]
+
+
+@ALL
+@pytest.mark.parametrize("name, change", BAD_TRANSITIONS)
+def test_bad_transition_raises_naming_the_argument(kind, name, change):
+    memory = FACTORIES[kind](10, 0)
+    transition = dict(
+        state=np.zeros(STATE_DIM), action=0, reward=0.0, next_state=np.zeros(STATE_DIM),
+        terminated=False,
+    )
+    transition.update(change)
+    with pytest.raises(ValueError, match=name):
+        memory.add(**transition)
+    assert len(memory) == 0
+
+
+@ALL
+def test_huge_but_finite_states_and_numpy_types_are_accepted(kind):
+    memory = FACTORIES[kind](10, 0)
+    huge = np.full(STATE_DIM, 3e38, dtype=np.float32)  # a float32 sum of these overflows
+    memory.add(huge, np.int64(1), np.float32(1.0), huge, np.bool_(False))
+    memory.add(list(-huge.astype(float)), 0, 2, -huge, 0)
+    assert len(memory) == 2
+    assert np.isfinite(draw(memory, 2).states).all()
+
+
+@pytest.mark.parametrize(
+    "build, name",
+    [
+        (lambda: ReplayMemory(0, 4), "capacity"),
+        (lambda: ReplayMemory(10, 0), "state_dim"),
+        (lambda: ReplayMemory(10.0, 4), "capacity"),
+        (lambda: QuantileMemory(-1, 4), "capacity"),
+        (lambda: QuantileMemory(10, 4, binning="qcut"), "binning"),
+        (lambda: ClusterMemory(10, 0, 2), "state_dim"),
+        (lambda: ClusterMemory(10, 4, 0), "n_clusters"),
+        (lambda: ClusterMemory(10, 4, 11), "n_clusters"),
+        (lambda: ClusterMemory(10, 4, 2.0), "n_clusters"),
+        (lambda: ClusterMemory(10, 4, 2, weighting="inverse"), "weighting"),
+        (lambda: ClusterMemory(10, 4, 2, distance_on="action"), "distance_on"),
+        (lambda: ReplayMemory(10, 4, seed=-1), "seed"),
+    ],
+)
+def test_bad_constructor_arguments_raise(build, name):
+    with pytest.raises(ValueError, match=name):
+        build()
+
+
+@ALL
+@FEW
+@given(
+    capacity=st.integers(1, 40),
+    n_added=st.integers(1, 120),
+    batch_size=st.integers(1, 70),
+    seed=st.integers(0, 1000),
+)
+def test_batches_hold_only_live_transitions_and_have_the_exact_size(
+    kind, capacity, n_added, batch_size, seed
+):
+    memory = FACTORIES[kind](capacity, seed)
+    fill(memory, n_added, seed=seed)
+    assert 1 <= len(memory) <= memory.capacity <= capacity
+    if kind == "replay":
+        batch_size = min(batch_size, len(memory))
+    batch = draw(memory, batch_size)
+    assert len(batch.rewards) == batch_size
+    # Rewards are unique ids; only the last len(memory) ids are still stored (none evicted
+    # for the uniform and quantile ring buffers; for clusters a subset of the recent ones).
+    ids = batch.rewards.astype(int)
+    assert (ids < n_added).all()
+    if kind.startswith("cluster"):
+        assert set(ids) <= set(stored_ids(memory))
+    else:
+        assert (ids >= n_added - len(memory)).all()
+
+
+def stored_ids(memory: ClusterMemory) -> list[int]:
+    m = memory.cluster_capacity
+    sizes = memory.cluster_sizes
+    slots = [c * m + p for c in range(memory.n_clusters) for p in range(sizes[c])]
+    return memory._storage.rewards[slots].astype(int).tolist()
+
+
+# ----------------------------------------------------------------------------------------------
+# ReplayMemory
+# ----------------------------------------------------------------------------------------------
+
+
+def test_replay_ring_buffer_overwrites_the_oldest():
+    memory = ReplayMemory(5, STATE_DIM, seed=0)
+    fill(memory, 12)
+    assert len(memory) == 5
+    assert set(memory.sample(5).rewards.astype(int)) <= {7, 8, 9, 10, 11}
+    seen = set()
+    for _ in range(50):
+        seen |= set(memory.sample(5).rewards.astype(int).tolist())
+    assert seen == {7, 8, 9, 10, 11}
+
+
+def test_replay_batch_larger_than_memory_raises():
+    memory = ReplayMemory(100, STATE_DIM, seed=0)
+    fill(memory, 10)
+    with pytest.raises(ValueError, match=r"batch_size .*larger than the memory holds"):
+        memory.sample(11)
+    assert len(memory.sample(10).rewards) == 10
+
+
+def test_replay_indices_are_storage_slots():
+    memory = ReplayMemory(8, STATE_DIM, seed=0)
+    fill(memory, 20)
+    batch = memory.sample(8)
+    # Slot k holds the transition added last among those with id % 8 == k.
+    assert ((batch.rewards.astype(int) % 8) == batch.indices).all()
+
+
+# ----------------------------------------------------------------------------------------------
+# QuantileMemory
+# ----------------------------------------------------------------------------------------------
+
+
+@FEW
+@given(
+    capacity=st.integers(1, 30),
+    values=st.lists(st.integers(-3, 3), min_size=1, max_size=100),
+    binning=st.sampled_from(["rank", "width"]),
+)
+def test_quantile_incremental_order_equals_a_fresh_sort(capacity, values, binning):
+    # Few distinct values, so ties (and evicting one of several equal values) are common.
+    memory = QuantileMemory(capacity, 2, seed=0, binning=binning)
+    for i, v in enumerate(values):
+        memory.add([v, -0.5 * v + (i % 2)], 0, float(i), [0.0, 0.0], False)
+        n = len(memory)
+        stored = memory._storage.states[:n]
+        order = memory.sorted_slots
+        assert order.shape == (2, n)
+        for feature in range(2):
+            assert sorted(order[feature].tolist()) == list(range(n))  # a permutation of slots
+            np.testing.assert_array_equal(
+                stored[order[feature], feature], np.sort(stored[:, feature])
+            )
+            np.testing.assert_array_equal(
+                memory._sorted_values[feature, :n], np.sort(stored[:, feature])
+            )
+
+
+def test_quantile_splits_the_batch_across_features_in_rank_bins():
+    n, batch_size = 64, 64  # 16 bins per feature, 4 ranks per bin
+    memory = QuantileMemory(n, STATE_DIM, seed=0)
+    states = fill(memory, n)
+    batch = memory.sample(batch_size)
+    ranks = np.argsort(np.argsort(states, axis=0), axis=0)  # rank of each stored value
+    for feature in range(STATE_DIM):
+        rows = slice(16 * feature, 16 * (feature + 1))
+        drawn_ranks = ranks[batch.indices[rows], feature]
+        np.testing.assert_array_equal(drawn_ranks // 4, np.arange(16))
+
+
+def test_quantile_remainder_goes_to_the_first_features():
+    memory = QuantileMemory(50, STATE_DIM, seed=0)
+    fill(memory, 50)
+    assert len(memory.sample(10).rewards) == 10  # bins 3, 3, 2, 2
+    assert len(memory.sample(2).rewards) == 2  # more features than draws: 1, 1, 0, 0
+
+
+@pytest.mark.parametrize("n_added", [1, 5, 200])
+def test_quantile_rank_bins_never_fail_on_constant_features(n_added):
+    memory = QuantileMemory(100, STATE_DIM, seed=0)
+    for i in range(n_added):
+        memory.add([1.0, 1.0, 1.0, float(i % 2)], 0, float(i), [0.0] * 4, False)
+    batch = memory.sample(64)
+    assert len(batch.rewards) == 64
+    assert memory.last_refills == 0
+
+
+def test_quantile_width_bins_refill_empty_bins_and_count_them():
+    memory = QuantileMemory(100, STATE_DIM, seed=0, binning="width")
+    for i in range(100):  # feature 0 constant, feature 1 two values, 2 and 3 spread evenly
+        memory.add([0.5, float(i % 2), float(i), -float(i)], 0, float(i), [0.0] * 4, False)
+    batch = memory.sample(64)
+    assert len(batch.rewards) == 64
+    # 16 bins: constant -> 15 empty; two values at the ends -> 14 empty; 100 evenly -> none.
+    assert memory.last_refills == 15 + 14
+    memory.sample(64)
+    assert memory.refills == 2 * 29
+
+
+def test_quantile_width_bins_match_pandas_cut_edges():
+    memory = QuantileMemory(10, 1, seed=0, binning="width")
+    values = [0.0, 1.0, 2.0, 2.5, 10.0]  # 4 bins: [0, 2.5], (2.5, 5], (5, 7.5], (7.5, 10]
+    for v in values:
+        memory.add([v], 0, v, [v], False)
+    rewards = set()
+    for _ in range(100):
+        batch = memory.sample(4)
+        assert memory.last_refills == 2
+        rewards |= set(batch.rewards[:2].tolist())  # the two non-empty bins come first
+    assert rewards == set(values)
+
+
+def test_quantile_batches_reach_both_tails_of_a_skewed_memory():
+    """Rank bins of 5% reach below the 5th and above the 95th percentile of every feature in
+    every batch; uniform batches of the same size often miss one of the eight tails."""
+    rng = np.random.default_rng(1)
+    n = 2000
+    # Low diversity: most values in a narrow spike, a long skewed tail (like a balanced pole).
+    states = (rng.lognormal(0.0, 1.5, size=(n, STATE_DIM)) * 0.01).astype(np.float32)
+    states[: n // 2] *= 0.01
+    quantile = QuantileMemory(n, STATE_DIM, seed=2)
+    uniform = ReplayMemory(n, STATE_DIM, seed=2)
+    for state in states:
+        quantile.add(state, 0, 0.0, state, False)
+        uniform.add(state, 0, 0.0, state, False)
+    low = np.percentile(states, 5, axis=0)
+    high = np.percentile(states, 95, axis=0)
+
+    def covers_all_tails(batch: Batch) -> bool:
+        return bool(((batch.states < low).any(0) & (batch.states > high).any(0)).all())
+
+    batches, batch_size = 200, 80  # 80 / 4 features = 20 bins of 5% each
+    quantile_rate = np.mean([covers_all_tails(quantile.sample(batch_size)) for _ in range(batches)])
+    uniform_rate = np.mean([covers_all_tails(uniform.sample(batch_size)) for _ in range(batches)])
+    assert quantile_rate >= 0.99
+    assert uniform_rate <= 0.95
+
+
+# ----------------------------------------------------------------------------------------------
+# ClusterMemory
+# ----------------------------------------------------------------------------------------------
+
+
+class ReferenceClusters:
+    """The paper's algorithm written plainly with deques, to check ClusterMemory against."""
+
+    def __init__(self, capacity, n_clusters, distance_on):
+        self.deques = [deque(maxlen=capacity // n_clusters) for _ in range(n_clusters)]
+        self.opened = 0
+        self.distance_on = distance_on
+
+    def vector(self, t):
+        s, a, r, s2, d = t
+        if self.distance_on == "state":
+            return np.asarray(s, dtype=np.float64)
+        return np.concatenate([s, [a, r], s2, [d]]).astype(np.float64)
+
+    def add(self, t):
+        if self.opened < len(self.deques):
+            self.deques[self.opened].append(t)
+            self.opened += 1
+            return
+        squared = [((self.vector(q[0]) - self.vector(t)) ** 2).sum() for q in self.deques]
+        self.deques[int(np.argmin(squared))].append(t)
+
+
+@FEW
+@given(
+    capacity=st.integers(1, 24),
+    n_clusters=st.integers(1, 6),
+    points=st.lists(st.tuples(st.integers(-2, 2), st.integers(-2, 2)), min_size=1, max_size=60),
+    distance_on=st.sampled_from(["transition", "state"]),
+)
+def test_cluster_membership_and_centres_follow_the_paper(capacity, n_clusters, points, distance_on):
+    # Integer states: squared distances are exact, so ties resolve the same way (first cluster).
+    n_clusters = min(n_clusters, capacity)
+    memory = ClusterMemory(capacity, 2, n_clusters, distance_on=distance_on, seed=0)
+    reference = ReferenceClusters(capacity, n_clusters, distance_on)
+    for i, (x, y) in enumerate(points):
+        transition = (np.array([x, y], np.float32), i % 2, float(i), np.array([y, x], np.float32),
+                      float(i % 3 == 0))
+        memory.add(*transition)
+        reference.add(transition)
+    m = memory.cluster_capacity
+    assert memory.capacity == n_clusters * m <= capacity
+    assert memory.cluster_sizes.tolist() == [len(q) for q in reference.deques]
+    assert len(memory) == sum(len(q) for q in reference.deques) <= memory.capacity
+    centres = memory.centres
+    assert centres.shape == (n_clusters, 2) and centres.dtype == np.float32
+    for c, q in enumerate(reference.deques):
+        if q:  # the centre is the oldest member
+            np.testing.assert_array_equal(centres[c], q[0][0])
+            slots = c * m + np.arange(len(q))
+            assert sorted(memory._storage.rewards[slots].astype(int)) == [t[2] for t in q]
+        else:
+            assert np.isnan(centres[c]).all()
+
+
+def test_cluster_first_transitions_open_the_clusters():
+    memory = ClusterMemory(12, 1, 3, distance_on="state", seed=0)
+    memory.add([5.0], 0, 0.0, [5.0], False)
+    assert memory.cluster_sizes.tolist() == [1, 0, 0]
+    assert np.isnan(memory.centres[1:]).all()
+    memory.add([5.0], 0, 0.0, [5.0], False)  # identical, yet it opens the next cluster
+    memory.add([-5.0], 0, 0.0, [-5.0], False)
+    memory.add([-4.0], 0, 0.0, [-4.0], False)  # now joins the nearest centre (-5)
+    assert memory.cluster_sizes.tolist() == [1, 1, 2]
+    assert memory.centres.ravel().tolist() == [5.0, 5.0, -5.0]
+
+
+def test_cluster_full_cluster_evicts_its_oldest_and_the_next_becomes_centre():
+    memory = ClusterMemory(4, 1, 2, distance_on="state", seed=0)  # 2 per cluster
+    for x in [0.0, 100.0, 1.0, 2.0, 3.0]:
+        memory.add([x], 0, x, [x], False)
+    assert memory.cluster_sizes.tolist() == [2, 1]
+    assert memory.centres.ravel().tolist() == [2.0, 100.0]  # 0 then 1 were evicted
+
+
+def test_cluster_distance_on_transition_uses_action_and_reward():
+    by_state = ClusterMemory(10, 1, 2, distance_on="state", seed=0)
+    by_transition = ClusterMemory(10, 1, 2, distance_on="transition", seed=0)
+    for memory in (by_state, by_transition):
+        memory.add([0.0], 0, 0.0, [0.0], False)
+        memory.add([1.0], 0, 50.0, [1.0], False)
+        memory.add([0.1], 0, 49.0, [0.1], False)  # near centre 0 by state, 1 by reward
+    assert by_state.cluster_sizes.tolist() == [2, 1]
+    assert by_transition.cluster_sizes.tolist() == [1, 2]
+
+
+@pytest.mark.parametrize("weighting", ["normalised", "reciprocal"])
+@pytest.mark.parametrize("state", [None, [0.0, 0.0], [0.0, 0.0, np.nan, 0.0]])
+def test_cluster_weighted_sampling_requires_a_valid_state(weighting, state):
+    memory = ClusterMemory(20, STATE_DIM, 4, weighting=weighting, seed=0)
+    fill(memory, 20)
+    with pytest.raises(ValueError, match="state"):
+        memory.sample(8, state=state)
+
+
+@pytest.mark.parametrize("weighting", ["uniform", "normalised", "reciprocal"])
+@pytest.mark.parametrize("n_clusters", [1, 3, 7])
+def test_cluster_batch_shares_follow_the_weights_exactly(weighting, n_clusters):
+    memory = ClusterMemory(70, STATE_DIM, n_clusters, weighting=weighting, seed=0)
+    fill(memory, 100)
+    current = np.full(STATE_DIM, 0.3, dtype=np.float32)
+    weights = memory.cluster_weights(current)
+    assert weights.shape == (n_clusters,) and np.isclose(weights.sum(), 1.0)
+    for batch_size in (1, 7, 64, 200):  # 200 > a cluster's 10-70 slots: with replacement
+        batch = memory.sample(batch_size, state=current)
+        counts = np.bincount(batch.indices // memory.cluster_capacity, minlength=n_clusters)
+        assert counts.tolist() == largest_remainder_shares(weights, batch_size).tolist()
+
+
+def test_cluster_uniform_shares_match_the_paper_example():
+    memory = ClusterMemory(2000, STATE_DIM, 4, seed=0)
+    fill(memory, 500)
+    batch = memory.sample(64)
+    counts = np.bincount(batch.indices // memory.cluster_capacity, minlength=4)
+    assert counts.tolist() == [16, 16, 16, 16]
+
+
+def test_cluster_empty_clusters_get_no_share():
+    memory = ClusterMemory(40, STATE_DIM, 8, weighting="normalised", seed=0)
+    fill(memory, 3)  # only 3 of 8 clusters opened
+    batch = memory.sample(64, state=CURRENT_STATE)
+    assert len(batch.rewards) == 64 and set(batch.rewards.astype(int)) <= {0, 1, 2}
+
+
+def test_cluster_reciprocal_sends_the_batch_to_a_centre_at_the_current_state():
+    memory = ClusterMemory(30, 2, 3, weighting="reciprocal", distance_on="state", seed=0)
+    for x in [0.0, 5.0, 10.0]:
+        memory.add([x, x], 0, x, [x, x], False)
+    batch = memory.sample(16, state=[5.0, 5.0])
+    assert batch.rewards.tolist() == [5.0] * 16
+    normalised = ClusterMemory(30, 2, 3, weighting="normalised", distance_on="state", seed=0)
+    for x in [0.0, 5.0, 10.0]:
+        normalised.add([x, x], 0, x, [x, x], False)
+    np.testing.assert_allclose(normalised.cluster_weights([5.0, 5.0]), [0.25, 0.5, 0.25])
+
+
+# ----------------------------------------------------------------------------------------------
+# Weights and shares
+# ----------------------------------------------------------------------------------------------
+
+distances_strategy = st.lists(
+    st.one_of(
+        st.just(0.0),
+        st.floats(min_value=0.0, max_value=1e300, allow_nan=False, allow_infinity=False),
+        st.floats(min_value=0.0, max_value=1e-300),
+    ),
+    min_size=1,
+    max_size=12,
+)
+
+
+@pytest.mark.parametrize("weights_of", [normalised_weights, reciprocal_weights])
+@FEW
+@given(distances=distances_strategy)
+def test_weights_are_finite_non_negative_and_sum_to_one(weights_of, distances):
+    weights = weights_of(distances)
+    assert weights.shape == (len(distances),)
+    assert np.isfinite(weights).all() and (weights >= 0).all()
+    assert np.isclose(weights.sum(), 1.0)
+
+
+@pytest.mark.parametrize("weights_of", [normalised_weights, reciprocal_weights])
+@FEW
+@given(distances=st.lists(st.floats(0.01, 100.0), min_size=2, max_size=8, unique=True))
+def test_nearer_centres_never_weigh_less(weights_of, distances):
+    weights = weights_of(distances)
+    order = np.argsort(distances)
+    assert (np.diff(weights[order]) <= 1e-12).all()
+
+
+@FEW
+@given(distances=st.lists(st.floats(0.01, 100.0), min_size=2, max_size=8))
+def test_weights_match_the_papers_formulas(distances):
+    d = np.asarray(distances)
+    reversed_share = 1 - d / d.sum()
+    np.testing.assert_allclose(normalised_weights(d), reversed_share / reversed_share.sum())
+    np.testing.assert_allclose(reciprocal_weights(d), (1 / d) / (1 / d).sum())
+
+
+@pytest.mark.parametrize("weights_of", [normalised_weights, reciprocal_weights])
+def test_weights_edge_cases(weights_of):
+    assert weights_of([3.0]).tolist() == [1.0]
+    assert weights_of([0.0]).tolist() == [1.0]
+    assert weights_of([0.0, 0.0, 0.0, 0.0]).tolist() == [0.25] * 4
+
+
+def test_reciprocal_zero_distances_share_the_weight():
+    assert reciprocal_weights([0.0, 1.0, 0.0, 2.0]).tolist() == [0.5, 0.0, 0.5, 0.0]
+
+
+@pytest.mark.parametrize("weights_of", [normalised_weights, reciprocal_weights])
+@pytest.mark.parametrize(
+    "distances", [[], [[1.0, 2.0]], [1.0, -0.5], [1.0, np.nan], [np.inf, 1.0], "far", None]
+)
+def test_bad_distances_raise(weights_of, distances):
+    with pytest.raises(ValueError, match="distances"):
+        weights_of(distances)
+
+
+@FEW
+@given(
+    weights=st.lists(st.floats(0.0, 1e6), min_size=1, max_size=10).filter(lambda w: sum(w) > 0),
+    total=st.integers(0, 500),
+)
+def test_largest_remainder_shares_sum_exactly_and_stay_within_one(weights, total):
+    shares = largest_remainder_shares(weights, total)
+    assert shares.dtype == np.int64 and shares.sum() == total and (shares >= 0).all()
+    exact = np.asarray(weights) / np.sum(weights) * total
+    assert (np.abs(shares - exact) < 1 + 1e-9).all()
+
+
+@pytest.mark.parametrize(
+    "weights, total, name",
+    [([0.0, 0.0], 4, "weights"), ([1.0, -1.0], 4, "weights"), ([1.0], -1, "total"),
+     ([1.0], 2.0, "total")],
+)
+def test_largest_remainder_shares_bad_input(weights, total, name):
+    with pytest.raises(ValueError, match=name):
+        largest_remainder_shares(weights, total)
