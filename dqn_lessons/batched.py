@@ -1,0 +1,304 @@
+"""Many seeds at once: S independent DQN agents trained in lockstep in one process.
+
+A 4-64-64-2 network is far too small to keep a CPU busy: one learning step on a batch of 64
+costs ≈ 0.5 ms, mostly fixed overhead. Stacking the weights of S agents into ``(S, in, out)``
+tensors turns S small matrix products into one batched product (``torch.baddbmm``), so the
+overhead is paid once per step for all S agents instead of S times.
+
+Nothing else is shared: each seed has its own environment, replay memory, ε schedule and
+random generator, drawn in the same order as in :func:`dqn_lessons.train.train`, and its own
+slice of the stacked weights. Adam is elementwise, so one Adam over the stacked tensors is S
+independent Adams; the loss is the *sum* of the per-seed mean losses, so each slice's
+gradient is its own seed's gradient. ``tests/test_batched.py`` checks one batched learning
+step against S single-agent steps on the same data.
+
+The lessons use the simple :func:`~dqn_lessons.train.train`; this module is for the many-seed
+comparisons of lesson 08.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm.auto import tqdm
+
+from .agent import DQNAgent, torch_threads
+from .config import DQNConfig
+from .envs import make_cartpole
+from .seeding import as_generator, child_seed
+from .train import TrainResult, build_exploration, build_memory
+
+__all__ = ["BatchedQNetwork", "train_many"]
+
+
+class BatchedQNetwork(nn.Module):
+    """S MLPs with stacked weights: ``(S, N, state_dim) → (S, N, n_actions)``.
+
+    Built from S :class:`~dqn_lessons.networks.QNetwork` s (their weights are copied), so each
+    slice starts exactly where the corresponding single agent would.
+    """
+
+    def __init__(self, networks: Sequence[nn.Module]):
+        super().__init__()
+        per_net = [[m for m in net.modules() if isinstance(m, nn.Linear)] for net in networks]
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for layer in zip(*per_net, strict=True):
+            self.weights.append(nn.Parameter(torch.stack([lin.weight.detach().T for lin in layer])))
+            self.biases.append(nn.Parameter(torch.stack([lin.bias.detach()[None] for lin in layer])))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        last = len(self.weights) - 1
+        for i, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
+            x = torch.baddbmm(bias, x, weight)
+            if i < last:
+                x = torch.relu(x)
+        return x
+
+    def copy_into(self, index: int, network: nn.Module) -> None:
+        """Write slice ``index`` into a single ``QNetwork`` of the same shape."""
+        linears = [m for m in network.modules() if isinstance(m, nn.Linear)]
+        with torch.no_grad():
+            for lin, weight, bias in zip(linears, self.weights, self.biases, strict=True):
+                lin.weight.copy_(weight[index].T)
+                lin.bias.copy_(bias[index, 0])
+
+
+class _BatchedLearner:
+    """The stacked online network, its Adam, an optional stacked target network."""
+
+    def __init__(self, agents: Sequence[DQNAgent], config: DQNConfig):
+        self.online = BatchedQNetwork([a.online for a in agents])
+        self.optimizer = torch.optim.Adam(
+            self.online.parameters(), lr=config.learning_rate, fused=True
+        )
+        self.gamma = float(config.gamma)
+        self.target_update = int(config.target_update)
+        self.double_dqn = bool(config.double_dqn)
+        self.target = None
+        if self.target_update:
+            self.target = BatchedQNetwork([a.online for a in agents]).requires_grad_(False)
+        self.learning_steps = 0
+
+    def greedy(self, states: np.ndarray) -> np.ndarray:
+        """(S, d) states → (S,) greedy actions."""
+        with torch.inference_mode():
+            return self.online(torch.from_numpy(states)[:, None]).argmax(dim=2)[:, 0].numpy()
+
+    def learn(self, states, actions, rewards, next_states, terminated, mask) -> np.ndarray:
+        """One gradient step for every seed; ``mask`` (S,) 0/1 silences finished seeds.
+
+        Shapes: states/next_states (S, B, d) float32, actions (S, B) int64, rewards and
+        terminated (S, B) float32. Returns the (S,) per-seed losses.
+        """
+        s, s2 = torch.from_numpy(states), torch.from_numpy(next_states)
+        a = torch.from_numpy(actions).unsqueeze(2)
+        r, not_done = torch.from_numpy(rewards), 1.0 - torch.from_numpy(terminated)
+        batch = s.shape[1]
+        if self.target is None:
+            q_all = self.online(torch.cat((s, s2), dim=1))
+            q, next_value = q_all[:, :batch], q_all[:, batch:].detach().max(dim=2).values
+        else:
+            q = self.online(s)
+            with torch.no_grad():
+                q_next_target = self.target(s2)
+                if self.double_dqn:
+                    best = self.online(s2).argmax(dim=2, keepdim=True)
+                    next_value = q_next_target.gather(2, best).squeeze(2)
+                else:
+                    next_value = q_next_target.max(dim=2).values
+        target = r + self.gamma * not_done * next_value
+        per_seed = torch.mean((q.gather(2, a).squeeze(2) - target) ** 2, dim=1)
+        loss = (per_seed * torch.from_numpy(mask)).sum()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step()
+        self.learning_steps += 1
+        if self.target is not None and self.learning_steps % self.target_update == 0:
+            self.target.load_state_dict(self.online.state_dict())
+        return per_seed.detach().numpy()
+
+
+class _Run:
+    """Everything one seed owns, built in the same order as in ``train``."""
+
+    def __init__(self, config: DQNConfig):
+        self.config = config
+        self.rng = as_generator(config.seed)
+        self.env = make_cartpole(config.max_episode_steps, config.final_reward)
+        state_dim = self.env.observation_space.shape[0]
+        self.agent = DQNAgent(state_dim, int(self.env.action_space.n), config, self.rng)
+        self.memory = build_memory(config, state_dim, self.rng)
+        self.exploration = build_exploration(config)
+        self.state, _ = self.env.reset(seed=child_seed(self.rng))
+        self.scores: list[int] = []
+        self.epsilons: list[float] = []
+        self.losses: list[float] = []
+        self.learning_started = -1
+        self.steps = 0
+        self.active = True
+        self.seconds = 0.0
+        self._new_episode()
+
+    def _new_episode(self) -> None:
+        self.steps_in_episode, self.loss_sum, self.loss_count, self.epsilon = 0, 0.0, 0, 1.0
+
+    def end_episode(self) -> None:
+        self.exploration.end_episode(self.steps_in_episode)
+        if self.loss_count and self.learning_started < 0:
+            self.learning_started = len(self.scores)
+        self.scores.append(self.steps_in_episode)
+        self.epsilons.append(self.epsilon)
+        self.losses.append(self.loss_sum / self.loss_count if self.loss_count else np.nan)
+        self.state, _ = self.env.reset()
+        self._new_episode()
+
+    def result(self) -> TrainResult:
+        self.env.close()
+        return TrainResult(
+            config=self.config,
+            scores=np.asarray(self.scores, dtype=np.int64),
+            epsilons=np.asarray(self.epsilons, dtype=np.float64),
+            losses=np.asarray(self.losses, dtype=np.float64),
+            steps=self.steps,
+            seconds=self.seconds,
+            learning_started=self.learning_started,
+            agent=self.agent,
+            memory=self.memory,
+        )
+
+
+def _check_seeds(seeds) -> list[int]:
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("seeds must be a non-empty sequence of ints >= 0")
+    for seed in seeds:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seeds must be ints >= 0, got {seed!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct, got {seeds}")
+    return [int(s) for s in seeds]
+
+
+def train_many(
+    config: DQNConfig, seeds: Sequence[int], progress: bool = True, threads: int | None = 1
+) -> list[TrainResult]:
+    """Train one agent per seed, in lockstep, with stacked networks.
+
+    Each seed follows exactly the rules of :func:`~dqn_lessons.train.train` (same learning
+    start, ε schedule, memory, budgets; ``config.seed`` is replaced by each seed). Results
+    agree with single runs in distribution, not bit for bit: batched matrix products round
+    differently, and a rare flipped argmax makes trajectories part.
+
+    Args:
+        config: the configuration shared by all seeds.
+        seeds: distinct ints >= 0.
+        progress: a ``tqdm.auto`` bar over environment steps.
+        threads: torch threads during the run (None: leave torch's setting alone).
+
+    Returns:
+        One :class:`~dqn_lessons.train.TrainResult` per seed, in the order of ``seeds``;
+        ``seconds`` is the wall time until that seed finished (shared by all seeds).
+
+    >>> from dqn_lessons.config import PAPER_CONFIGS
+    >>> tiny = replace(PAPER_CONFIGS["cl1"], episodes=3, learning_starts=64)
+    >>> [len(r.scores) for r in train_many(tiny, seeds=[0, 1], progress=False)]
+    [3, 3]
+    """
+    if not isinstance(config, DQNConfig):
+        raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
+    seeds = _check_seeds(seeds)
+    with torch_threads(threads):
+        return _train_many(config, seeds, progress)
+
+
+def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[TrainResult]:
+    runs = [_Run(replace(config, seed=seed)) for seed in seeds]
+    learner = _BatchedLearner([run.agent for run in runs], config)
+    n_actions = runs[0].agent.n_actions
+    n_runs, batch_size, state_dim = len(runs), config.batch_size, runs[0].state.shape[0]
+    wants_state = config.memory == "cluster" and config.weighting != "uniform"
+    max_steps = config.max_steps if config.max_steps is not None else np.inf
+    idle = runs[0].memory  # any memory, for the placeholder batches of finished seeds
+    mask = np.ones(n_runs, dtype=np.float32)
+    states = np.zeros((n_runs, state_dim), dtype=np.float32)
+    start_time = time.perf_counter()
+    total_steps = 0
+    bar = tqdm(desc=f"{config.name} × {n_runs} seeds", disable=not progress, unit="step")
+
+    while mask.any() and total_steps < max_steps:
+        learning = len(runs[0].memory) >= config.learning_starts  # equal for all seeds
+        for i, run in enumerate(runs):
+            states[i] = run.state
+        greedy = None
+        transitions = []
+        for i, run in enumerate(runs):
+            if not run.active:
+                continue
+            # 1. act: ε-greedy, the same draws in the same order as DQNAgent.act
+            if learning:
+                run.epsilon = run.exploration.step(run.steps_in_episode)
+            if run.rng.random() < run.epsilon:
+                action = int(run.rng.integers(n_actions))
+            else:
+                if greedy is None:
+                    greedy = learner.greedy(states)  # one forward for every seed
+                action = int(greedy[i])
+            # 2. step, 3. store (bootstrap stops only at termination)
+            next_state, reward, terminated, truncated, _ = run.env.step(action)
+            run.memory.add(run.state, action, reward, next_state, terminated)
+            run.steps += 1
+            run.steps_in_episode += 1
+            transitions.append((run, next_state, terminated or truncated))
+        total_steps += 1
+        # 4. sample and learn: one batched gradient step for every active seed
+        if learning and total_steps % config.train_every == 0:
+            batches = [
+                run.memory.sample(batch_size, state=run_next if wants_state else None)
+                if run.active
+                else idle.sample(batch_size, state=states[0] if wants_state else None)
+                for run, run_next in zip(runs, _next_states(runs, transitions), strict=True)
+            ]
+            losses = learner.learn(
+                np.stack([b.states for b in batches]),
+                np.stack([b.actions for b in batches]),
+                np.stack([b.rewards for b in batches]),
+                np.stack([b.next_states for b in batches]),
+                np.stack([b.terminated for b in batches]),
+                mask,
+            )
+            for i, run in enumerate(runs):
+                if run.active:
+                    run.loss_sum += float(losses[i])
+                    run.loss_count += 1
+        # 5. episodes that ended
+        for run, next_state, done in transitions:
+            run.state = next_state
+            if done:
+                run.end_episode()
+                if len(run.scores) >= config.episodes:
+                    _finish(run, runs.index(run), learner, mask, start_time)
+        bar.update(1)
+    for i, run in enumerate(runs):
+        if run.active:  # stopped by max_steps: the running episode is not counted
+            _finish(run, i, learner, mask, start_time)
+    bar.close()
+    return [run.result() for run in runs]
+
+
+def _next_states(runs, transitions):
+    """The state each run is in now (its new state if it stepped, else its old one)."""
+    stepped = {id(run): next_state for run, next_state, _ in transitions}
+    return [stepped.get(id(run), run.state) for run in runs]
+
+
+def _finish(run: _Run, index: int, learner: _BatchedLearner, mask, start_time: float) -> None:
+    learner.online.copy_into(index, run.agent.online)
+    run.active = False
+    mask[index] = 0.0
+    run.seconds = time.perf_counter() - start_time
