@@ -99,13 +99,14 @@ class _BatchedLearner:
         s, s2 = torch.from_numpy(states), torch.from_numpy(next_states)
         a = torch.from_numpy(actions).unsqueeze(2)
         r, not_done = torch.from_numpy(rewards), 1.0 - torch.from_numpy(terminated)
-        batch = s.shape[1]
-        if self.target is None:
-            q_all = self.online(torch.cat((s, s2), dim=1))
-            q, next_value = q_all[:, :batch], q_all[:, batch:].detach().max(dim=2).values
-        else:
-            q = self.online(s)
-            with torch.no_grad():
+        # Unlike the single agent, Q(s') gets its own forward without autograd: with S
+        # stacked networks the backward pass dominates, and a stacked (s, s') forward would
+        # make it twice as long (benchmarks/bench_train_many.py).
+        q = self.online(s)
+        with torch.no_grad():
+            if self.target is None:
+                next_value = self.online(s2).max(dim=2).values
+            else:
                 q_next_target = self.target(s2)
                 if self.double_dqn:
                     best = self.online(s2).argmax(dim=2, keepdim=True)
