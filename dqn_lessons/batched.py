@@ -31,7 +31,7 @@ from .agent import DQNAgent, torch_threads
 from .config import DQNConfig
 from .envs import make_cartpole
 from .seeding import as_generator, child_seed
-from .train import TrainResult, build_exploration, build_memory
+from .train import EpisodeLog, TrainResult, build_exploration, build_memory
 
 __all__ = ["BatchedQNetwork", "train_many"]
 
@@ -136,42 +136,26 @@ class _Run:
         self.agent = DQNAgent(state_dim, int(self.env.action_space.n), config, self.rng)
         self.memory = build_memory(config, state_dim, self.rng)
         self.exploration = build_exploration(config)
+        self.log = EpisodeLog(config)
         self.state, _ = self.env.reset(seed=child_seed(self.rng))
-        self.scores: list[int] = []
-        self.epsilons: list[float] = []
-        self.losses: list[float] = []
-        self.learning_started = -1
         self.steps = 0
         self.active = True
         self.seconds = 0.0
         self._new_episode()
 
     def _new_episode(self) -> None:
+        self.log.begin_episode(self.exploration.base_epsilon)
         self.steps_in_episode, self.loss_sum, self.loss_count, self.epsilon = 0, 0.0, 0, 1.0
 
     def end_episode(self) -> None:
         self.exploration.end_episode(self.steps_in_episode)
-        if self.loss_count and self.learning_started < 0:
-            self.learning_started = len(self.scores)
-        self.scores.append(self.steps_in_episode)
-        self.epsilons.append(self.epsilon)
-        self.losses.append(self.loss_sum / self.loss_count if self.loss_count else np.nan)
+        self.log.end_episode(self.steps_in_episode, self.epsilon, self.loss_sum, self.loss_count)
         self.state, _ = self.env.reset()
         self._new_episode()
 
     def result(self) -> TrainResult:
         self.env.close()
-        return TrainResult(
-            config=self.config,
-            scores=np.asarray(self.scores, dtype=np.int64),
-            epsilons=np.asarray(self.epsilons, dtype=np.float64),
-            losses=np.asarray(self.losses, dtype=np.float64),
-            steps=self.steps,
-            seconds=self.seconds,
-            learning_started=self.learning_started,
-            agent=self.agent,
-            memory=self.memory,
-        )
+        return self.log.result(self.steps, self.seconds, self.agent, self.memory)
 
 
 def _check_seeds(seeds) -> list[int]:
@@ -282,7 +266,7 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
             run.state = next_state
             if done:
                 run.end_episode()
-                if len(run.scores) >= config.episodes:
+                if run.log.finished:
                     _finish(run, runs.index(run), learner, mask, start_time)
         bar.update(1)
     for i, run in enumerate(runs):

@@ -46,6 +46,12 @@ class DQNConfig:
     """... or after this many environment steps, whichever comes first (None: no step cap).
     An episode cut short by ``max_steps`` is not counted in the scores."""
 
+    score_below_epsilon: float | None = None
+    """If set, ``episodes`` counts only *scored* episodes: those that begin once the base ε
+    has fallen to this value or below (the paper's code: ``epsilon_min + 0.01``). Earlier
+    episodes are still recorded; ``TrainResult.scoring_started`` says where scoring began.
+    None: every episode counts."""
+
     max_episode_steps: int = 4000
     """Time limit of one episode (the paper raised CartPole's 500 to 4000)."""
 
@@ -131,6 +137,13 @@ class DQNConfig:
         _check_int("episodes", self.episodes, 1)
         if self.max_steps is not None:
             _check_int("max_steps", self.max_steps, 1)
+        if self.score_below_epsilon is not None:
+            _check_float("score_below_epsilon", self.score_below_epsilon, 0.0, 1.0)
+            if self.score_below_epsilon < self.epsilon_min:
+                raise ValueError(
+                    f"score_below_epsilon must be >= epsilon_min ({self.epsilon_min}), "
+                    f"got {self.score_below_epsilon}: scoring would never begin"
+                )
         _check_int("max_episode_steps", self.max_episode_steps, 1)
         _check_int("memory_size", self.memory_size, 1)
         _check_int("batch_size", self.batch_size, 1)

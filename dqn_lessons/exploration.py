@@ -67,6 +67,11 @@ class EpsilonGreedy:
         self.decay = decay
         self.epsilon = self.start
 
+    @property
+    def base_epsilon(self) -> float:
+        """The decaying value without any rise (for the plain schedule: ``epsilon``)."""
+        return self.epsilon
+
     def _decay_base(self) -> None:
         self.epsilon = max(self.minimum, self.epsilon * (1.0 - self.decay))
 
@@ -133,10 +138,15 @@ class ModifiedEpsilonGreedy(EpsilonGreedy):
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         self.increment = increment
         self.mode = mode
-        self.base_epsilon = self.epsilon
+        self._base = self.epsilon
         self._raised = self.epsilon
         self._score_sum = 0.0
         self._episodes = 0
+
+    @property
+    def base_epsilon(self) -> float:
+        """The decaying base value, before any rise."""
+        return self._base
 
     @property
     def average_score(self) -> float:
@@ -154,9 +164,9 @@ class ModifiedEpsilonGreedy(EpsilonGreedy):
             else:
                 self._raised = min(self.maximum, self._raised * (1.0 + self.increment))
         else:
-            self._raised = self.base_epsilon  # below the average: follow the base schedule
-        self.epsilon = max(self.base_epsilon, self._raised)
-        self.base_epsilon = max(self.minimum, self.base_epsilon * (1.0 - self.decay))
+            self._raised = self._base  # below the average: follow the base schedule
+        self.epsilon = max(self._base, self._raised)
+        self._base = max(self.minimum, self._base * (1.0 - self.decay))
         return self.epsilon
 
     def end_episode(self, score: float) -> None:
@@ -166,5 +176,5 @@ class ModifiedEpsilonGreedy(EpsilonGreedy):
             raise ValueError(f"score must be finite, got {score!r}")
         self._score_sum += score
         self._episodes += 1
-        self._raised = self.base_epsilon
-        self.epsilon = self.base_epsilon
+        self._raised = self._base
+        self.epsilon = self._base

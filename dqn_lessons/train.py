@@ -11,7 +11,8 @@ Rules (the paper's public code, see DESIGN.md):
   ``train_every`` environment steps;
 * the score of an episode is its length (steps); training stops after ``episodes`` completed
   episodes or ``max_steps`` environment steps, whichever comes first, and an episode cut short
-  by ``max_steps`` is not counted;
+  by ``max_steps`` is not counted; with ``score_below_epsilon`` set, only episodes that begin
+  once the base ε is that low count toward ``episodes`` (lesson 08's protocol);
 * the weighted cluster memories are given the agent's current state when sampling.
 """
 
@@ -30,7 +31,7 @@ from .exploration import EpsilonGreedy, ModifiedEpsilonGreedy
 from .memory import ClusterMemory, QuantileMemory, ReplayMemory
 from .seeding import as_generator, child_seed
 
-__all__ = ["TrainResult", "train", "build_memory", "build_exploration"]
+__all__ = ["TrainResult", "EpisodeLog", "train", "build_memory", "build_exploration"]
 
 
 @dataclass
@@ -47,6 +48,8 @@ class TrainResult:
         steps: environment steps taken in all (including a final, uncounted episode).
         seconds: wall-clock time of the run.
         learning_started: index of the first episode with a learning step (``-1`` if never).
+        scoring_started: index of the first scored episode (0 unless the config sets
+            ``score_below_epsilon``; ``-1`` if scoring never began).
         agent: the trained agent (its network can be evaluated or shown playing).
         memory: the replay memory at the end of the run.
         visited_states: ``(steps, 4)`` float32 of every state the agent acted in, if
@@ -60,6 +63,7 @@ class TrainResult:
     steps: int
     seconds: float
     learning_started: int
+    scoring_started: int
     agent: DQNAgent = field(repr=False)
     memory: object = field(repr=False)
     visited_states: np.ndarray | None = field(default=None, repr=False)
@@ -127,6 +131,62 @@ def train(
         return _train(config, progress, record_states)
 
 
+class EpisodeLog:
+    """The per-episode records of a run, and its stopping rule.
+
+    Shared by :func:`train` and :func:`dqn_lessons.batched.train_many`, so that both count
+    episodes the same way: an episode is *scored* if it begins once the base ε is at or below
+    ``config.score_below_epsilon`` (every episode, if that is None); the run is finished after
+    ``config.episodes`` scored episodes.
+    """
+
+    def __init__(self, config: DQNConfig):
+        self.config = config
+        self.scores: list[int] = []
+        self.epsilons: list[float] = []
+        self.losses: list[float] = []
+        self.learning_started = -1
+        self.scoring_started = 0 if config.score_below_epsilon is None else -1
+
+    def begin_episode(self, base_epsilon: float) -> None:
+        """Call when an episode begins, with the schedule's base ε at that moment."""
+        threshold = self.config.score_below_epsilon
+        if self.scoring_started < 0 and base_epsilon <= threshold:
+            self.scoring_started = len(self.scores)
+
+    def end_episode(self, score: int, epsilon: float, loss_sum: float, loss_count: int) -> None:
+        """Record a finished episode: its score, last ε and mean loss."""
+        if loss_count and self.learning_started < 0:
+            self.learning_started = len(self.scores)
+        self.scores.append(score)
+        self.epsilons.append(epsilon)
+        self.losses.append(loss_sum / loss_count if loss_count else np.nan)
+
+    @property
+    def scored(self) -> int:
+        """How many scored episodes have finished."""
+        return 0 if self.scoring_started < 0 else len(self.scores) - self.scoring_started
+
+    @property
+    def finished(self) -> bool:
+        return self.scored >= self.config.episodes
+
+    def result(self, steps: int, seconds: float, agent, memory, visited=None) -> TrainResult:
+        return TrainResult(
+            config=self.config,
+            scores=np.asarray(self.scores, dtype=np.int64),
+            epsilons=np.asarray(self.epsilons, dtype=np.float64),
+            losses=np.asarray(self.losses, dtype=np.float64),
+            steps=steps,
+            seconds=seconds,
+            learning_started=self.learning_started,
+            scoring_started=self.scoring_started,
+            agent=agent,
+            memory=memory,
+            visited_states=visited,
+        )
+
+
 def _train(config: DQNConfig, progress: bool, record_states: bool) -> TrainResult:
     rng = as_generator(config.seed)
     env = make_cartpole(config.max_episode_steps, config.final_reward)
@@ -137,17 +197,15 @@ def _train(config: DQNConfig, progress: bool, record_states: bool) -> TrainResul
     wants_state = config.memory == "cluster" and config.weighting != "uniform"
     max_steps = config.max_steps if config.max_steps is not None else np.inf
 
-    scores: list[int] = []
-    epsilons: list[float] = []
-    losses: list[float] = []
+    log = EpisodeLog(config)
     visited: list[np.ndarray] = []
-    learning_started = -1
     total_steps = 0
     start_time = time.perf_counter()
     bar = tqdm(total=config.episodes, desc=config.name, disable=not progress, unit="episode")
 
     state, _ = env.reset(seed=child_seed(rng))
-    while len(scores) < config.episodes and total_steps < max_steps:
+    while not log.finished and total_steps < max_steps:
+        log.begin_episode(exploration.base_epsilon)
         steps_in_episode, loss_sum, loss_count, epsilon = 0, 0.0, 0, 1.0
         done = False
         while not done and total_steps < max_steps:
@@ -175,29 +233,12 @@ def _train(config: DQNConfig, progress: bool, record_states: bool) -> TrainResul
             break  # cut short by max_steps: not a real episode, not counted
         # 5. the episode is over
         exploration.end_episode(steps_in_episode)
-        if loss_count and learning_started < 0:
-            learning_started = len(scores)
-        scores.append(steps_in_episode)
-        epsilons.append(epsilon)
-        losses.append(loss_sum / loss_count if loss_count else np.nan)
+        log.end_episode(steps_in_episode, epsilon, loss_sum, loss_count)
         state, _ = env.reset()
-        bar.update(1)
-        if progress and len(scores) % 10 == 0:
-            bar.set_postfix(avg100=f"{np.mean(scores[-100:]):.0f}", eps=f"{epsilon:.3f}")
+        bar.update(log.scored - bar.n)  # the bar counts scored episodes
+        if progress and len(log.scores) % 10 == 0:
+            bar.set_postfix(avg100=f"{np.mean(log.scores[-100:]):.0f}", eps=f"{epsilon:.3f}")
     bar.close()
     env.close()
-
-    return TrainResult(
-        config=config,
-        scores=np.asarray(scores, dtype=np.int64),
-        epsilons=np.asarray(epsilons, dtype=np.float64),
-        losses=np.asarray(losses, dtype=np.float64),
-        steps=total_steps,
-        seconds=time.perf_counter() - start_time,
-        learning_started=learning_started,
-        agent=agent,
-        memory=memory,
-        visited_states=np.asarray(visited, dtype=np.float32).reshape(-1, state_dim)
-        if record_states
-        else None,
-    )
+    states = np.asarray(visited, dtype=np.float32).reshape(-1, state_dim) if record_states else None
+    return log.result(total_steps, time.perf_counter() - start_time, agent, memory, states)
