@@ -85,16 +85,47 @@ class _BatchedLearner:
             self.target = BatchedQNetwork([a.online for a in agents]).requires_grad_(False)
         self.learning_steps = 0
 
+    def keep(self, slices: Sequence[int]) -> None:
+        """Keep only ``slices`` of the stacked weights, with their Adam moments and target.
+
+        Seeds that finished early stop costing compute: the remaining ones continue exactly
+        as before (Adam is elementwise, so slicing its state changes nothing for them).
+        """
+        index = torch.as_tensor(list(slices), dtype=torch.long)
+        old_state = {id(p): self.optimizer.state.get(p, {}) for p in self.online.parameters()}
+        old_ids = [id(p) for p in self.online.parameters()]
+        for network in (self.online, self.target):
+            if network is None:
+                continue
+            for params in (network.weights, network.biases):
+                for j in range(len(params)):
+                    sliced = params[j].detach()[index].clone()
+                    params[j] = nn.Parameter(sliced, requires_grad=network is self.online)
+        self.optimizer = torch.optim.Adam(
+            self.online.parameters(), lr=self.optimizer.defaults["lr"], fused=True
+        )
+        for old_id, param in zip(old_ids, self.online.parameters(), strict=True):
+            state = old_state[old_id]
+            if state:
+                self.optimizer.state[param] = {
+                    "step": state["step"].clone(),
+                    "exp_avg": state["exp_avg"][index].clone(),
+                    "exp_avg_sq": state["exp_avg_sq"][index].clone(),
+                }
+
     def greedy(self, states: np.ndarray) -> np.ndarray:
         """(S, d) states → (S,) greedy actions."""
         with torch.inference_mode():
             return self.online(torch.from_numpy(states)[:, None]).argmax(dim=2)[:, 0].numpy()
 
-    def learn(self, states, actions, rewards, next_states, terminated, mask) -> np.ndarray:
-        """One gradient step for every seed; ``mask`` (S,) 0/1 silences finished seeds.
+    def learn(
+        self, states, actions, rewards, next_states, terminated, indices=None, weights=None
+    ) -> np.ndarray:
+        """One gradient step for every seed (the fields of S stacked :class:`Batch` es).
 
         Shapes: states/next_states (S, B, d) float32, actions (S, B) int64, rewards and
-        terminated (S, B) float32. Returns the (S,) per-seed losses.
+        terminated (S, B) float32 (``indices`` and ``weights`` are not used). Returns the
+        (S,) per-seed losses.
         """
         s, s2 = torch.from_numpy(states), torch.from_numpy(next_states)
         a = torch.from_numpy(actions).unsqueeze(2)
@@ -115,7 +146,7 @@ class _BatchedLearner:
                     next_value = q_next_target.max(dim=2).values
         target = r + self.gamma * not_done * next_value
         per_seed = torch.mean((q.gather(2, a).squeeze(2) - target) ** 2, dim=1)
-        loss = (per_seed * torch.from_numpy(mask)).sum()
+        loss = per_seed.sum()  # each slice's gradient is its own seed's gradient
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
@@ -206,25 +237,19 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
     runs = [_Run(replace(config, seed=seed)) for seed in seeds]
     learner = _BatchedLearner([run.agent for run in runs], config)
     n_actions = runs[0].agent.n_actions
-    n_runs, batch_size, state_dim = len(runs), config.batch_size, runs[0].state.shape[0]
     wants_state = config.memory == "cluster" and config.weighting != "uniform"
     max_steps = config.max_steps if config.max_steps is not None else np.inf
-    idle = runs[0].memory  # any memory, for the placeholder batches of finished seeds
-    mask = np.ones(n_runs, dtype=np.float32)
-    states = np.zeros((n_runs, state_dim), dtype=np.float32)
     start_time = time.perf_counter()
     total_steps = 0
-    bar = tqdm(desc=f"{config.name} × {n_runs} seeds", disable=not progress, unit="step")
+    bar = tqdm(desc=f"{config.name} × {len(runs)} seeds", disable=not progress, unit="step")
 
-    while mask.any() and total_steps < max_steps:
-        learning = len(runs[0].memory) >= config.learning_starts  # equal for all seeds
-        for i, run in enumerate(runs):
-            states[i] = run.state
+    active = list(runs)  # active[i] owns slice i of the learner's stacked weights
+    while active and total_steps < max_steps:
+        learning = len(active[0].memory) >= config.learning_starts  # equal for all seeds
+        states = np.stack([run.state for run in active])
         greedy = None
-        transitions = []
-        for i, run in enumerate(runs):
-            if not run.active:
-                continue
+        next_states, dones = [], []
+        for i, run in enumerate(active):
             # 1. act: ε-greedy, the same draws in the same order as DQNAgent.act
             if learning:
                 run.epsilon = run.exploration.step(run.steps_in_episode)
@@ -239,51 +264,43 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
             run.memory.add(run.state, action, reward, next_state, terminated)
             run.steps += 1
             run.steps_in_episode += 1
-            transitions.append((run, next_state, terminated or truncated))
+            next_states.append(next_state)
+            dones.append(terminated or truncated)
         total_steps += 1
         # 4. sample and learn: one batched gradient step for every active seed
         if learning and total_steps % config.train_every == 0:
             batches = [
-                run.memory.sample(batch_size, state=run_next if wants_state else None)
-                if run.active
-                else idle.sample(batch_size, state=states[0] if wants_state else None)
-                for run, run_next in zip(runs, _next_states(runs, transitions), strict=True)
+                run.memory.sample(config.batch_size, state=next_states[i] if wants_state else None)
+                for i, run in enumerate(active)
             ]
-            losses = learner.learn(
-                np.stack([b.states for b in batches]),
-                np.stack([b.actions for b in batches]),
-                np.stack([b.rewards for b in batches]),
-                np.stack([b.next_states for b in batches]),
-                np.stack([b.terminated for b in batches]),
-                mask,
-            )
-            for i, run in enumerate(runs):
-                if run.active:
-                    run.loss_sum += float(losses[i])
-                    run.loss_count += 1
-        # 5. episodes that ended
-        for run, next_state, done in transitions:
-            run.state = next_state
-            if done:
+            losses = learner.learn(*(np.stack(arrays) for arrays in zip(*batches, strict=True)))
+            for run, loss in zip(active, losses.tolist(), strict=True):
+                run.loss_sum += loss
+                run.loss_count += 1
+        # 5. episodes that ended; seeds that are done leave the stacked networks
+        finished = []
+        for i, run in enumerate(active):
+            run.state = next_states[i]
+            if dones[i]:
                 run.end_episode()
                 if run.log.finished:
-                    _finish(run, runs.index(run), learner, mask, start_time)
+                    finished.append(i)
+        if finished:
+            active = _retire(active, finished, learner, start_time)
         bar.update(1)
-    for i, run in enumerate(runs):
-        if run.active:  # stopped by max_steps: the running episode is not counted
-            _finish(run, i, learner, mask, start_time)
+    # stopped by max_steps: the running episodes are not counted
+    _retire(active, list(range(len(active))), learner, start_time)
     bar.close()
     return [run.result() for run in runs]
 
 
-def _next_states(runs, transitions):
-    """The state each run is in now (its new state if it stepped, else its old one)."""
-    stepped = {id(run): next_state for run, next_state, _ in transitions}
-    return [stepped.get(id(run), run.state) for run in runs]
-
-
-def _finish(run: _Run, index: int, learner: _BatchedLearner, mask, start_time: float) -> None:
-    learner.online.copy_into(index, run.agent.online)
-    run.active = False
-    mask[index] = 0.0
-    run.seconds = time.perf_counter() - start_time
+def _retire(active: list[_Run], finished: list[int], learner: _BatchedLearner, start_time):
+    """Give finished seeds their final weights, drop their slices; return the still active."""
+    for i in finished:
+        learner.online.copy_into(i, active[i].agent.online)
+        active[i].active = False
+        active[i].seconds = time.perf_counter() - start_time
+    keep = [i for i in range(len(active)) if i not in finished]
+    if keep:
+        learner.keep(keep)
+    return [active[i] for i in keep]

@@ -47,11 +47,7 @@ def test_batched_learning_steps_equal_separate_steps(config):
     for _ in range(3):  # several steps: Adam's moments and the target copy are exercised too
         batches = [random_batch(rng) for _ in seeds]
         expected = [agent.learn(b) for agent, b in zip(singles, batches, strict=True)]
-        losses = learner.learn(
-            *(np.stack([getattr(b, f) for b in batches]) for f in
-              ("states", "actions", "rewards", "next_states", "terminated")),
-            np.ones(len(batches), dtype=np.float32),
-        )
+        losses = learner.learn(*stacked(batches))
         np.testing.assert_allclose(losses, expected, rtol=1e-5)
     for i, agent in enumerate(singles):
         copy = DQNAgent(4, 2, config, np.random.default_rng(100))
@@ -60,20 +56,40 @@ def test_batched_learning_steps_equal_separate_steps(config):
             torch.testing.assert_close(pa, pb, rtol=1e-5, atol=1e-6)
 
 
-def test_masked_seed_gets_no_gradient():
-    config = DQNConfig()
-    agents = [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(2)]
-    learner = _BatchedLearner(agents, config)
-    before = [w[1].detach().clone() for w in learner.online.weights]
-    rng = np.random.default_rng(0)
-    batches = [random_batch(rng) for _ in range(2)]
-    learner.learn(
-        *(np.stack([getattr(b, f) for b in batches]) for f in
-          ("states", "actions", "rewards", "next_states", "terminated")),
-        np.array([1.0, 0.0], dtype=np.float32),
-    )
-    for w, b in zip(learner.online.weights, before, strict=True):
-        torch.testing.assert_close(w[1].detach(), b)  # first Adam step: zero grad, zero move
+def stacked(batches):
+    return [np.stack(arrays) for arrays in zip(*batches, strict=True)]
+
+
+@pytest.mark.parametrize("target_update", [0, 2])
+def test_dropping_finished_seeds_changes_nothing_for_the_others(target_update):
+    config = DQNConfig(target_update=target_update)
+    singles = [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(3)]
+    learner = _BatchedLearner([DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(3)],
+                              config)
+    rng = np.random.default_rng(4)
+    batches = [random_batch(rng) for _ in range(3)]
+    for agent, b in zip(singles, batches, strict=True):
+        agent.learn(b)
+    learner.learn(*stacked(batches))
+    learner.keep([0, 2])  # seed 1 finished
+    for _ in range(3):
+        batches = [random_batch(rng) for _ in range(2)]
+        expected = [singles[0].learn(batches[0]), singles[2].learn(batches[1])]
+        np.testing.assert_allclose(learner.learn(*stacked(batches)), expected, rtol=1e-5)
+    for slice_index, agent in ((0, singles[0]), (1, singles[2])):
+        copy = DQNAgent(4, 2, config, np.random.default_rng(100))
+        learner.online.copy_into(slice_index, copy.online)
+        for pa, pb in zip(agent.online.parameters(), copy.online.parameters(), strict=True):
+            torch.testing.assert_close(pa, pb, rtol=1e-5, atol=1e-6)
+
+
+def test_a_seed_alone_and_among_others_train_alike():
+    """Slices are independent: seed 2 gives the same scores alone or with seeds that finish
+    earlier or later than it."""
+    config = replace(PAPER_CONFIGS["cl1"], episodes=12, learning_starts=200, memory_size=400)
+    together = train_many(config, [0, 1, 2], progress=False)
+    alone = train_many(config, [2], progress=False)
+    np.testing.assert_array_equal(together[2].scores, alone[0].scores)
 
 
 def test_per_seed_determinism_and_independence():

@@ -1,0 +1,173 @@
+"""Command line: ``python -m dqn_lessons {reproduce,report,train} ...`` (``--help`` for each).
+
+    python -m dqn_lessons reproduce --seeds 10 --out results/paper      # the full grid
+    python -m dqn_lessons report results/paper                          # table + figures
+    python -m dqn_lessons train --config norm8 --seed 3                 # one run
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from .config import PAPER_CONFIGS
+
+
+def _command_line(argv: list[str]) -> str:
+    return "python -m dqn_lessons " + " ".join(shlex.quote(a) for a in argv)
+
+
+def _config_names(text: str) -> list[str]:
+    names = [n for n in text.replace(",", " ").split() if n]
+    unknown = [n for n in names if n not in PAPER_CONFIGS]
+    if unknown:
+        raise argparse.ArgumentTypeError(
+            f"unknown config(s) {', '.join(unknown)}; known: {', '.join(PAPER_CONFIGS)}"
+        )
+    return names
+
+
+def _non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an int >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an int >= 0, got {value}")
+    return value
+
+
+def _positive(text: str) -> int:
+    value = _non_negative(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an int >= 1, got {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m dqn_lessons",
+        description="Reproduce the comparison of 'Experience Diversity in Deep Q Networks'.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    rep = commands.add_parser(
+        "reproduce",
+        help="train every (config, seed) under the protocol; resumes an interrupted grid",
+        description="Train each config for each seed under lesson 08's protocol (1000 scored "
+        "episodes from ε ≤ ε_min + 0.01), one result file per run; finished runs are skipped.",
+    )
+    rep.add_argument("--configs", type=_config_names, default=list(PAPER_CONFIGS),
+                     help=f"configs, comma- or space-separated (default: all: "
+                          f"{','.join(PAPER_CONFIGS)})")
+    rep.add_argument("--seeds", type=_positive, default=10, help="seeds 0 .. N-1 (default 10)")
+    rep.add_argument("--first-seed", type=_non_negative, default=0,
+                     help="first seed (default 0)")
+    rep.add_argument("--out", type=Path, default=Path("results/paper"),
+                     help="results folder (default results/paper)")
+    rep.add_argument("--workers", type=_positive, default=None,
+                     help="worker processes (default: one per core)")
+    rep.add_argument("--seeds-per-task", type=_positive, default=10,
+                     help="seeds trained together by train_many (default 10)")
+    rep.add_argument("--quick", action="store_true", help="tiny budgets (a smoke run)")
+    rep.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    report = commands.add_parser(
+        "report", help="summary table and figures of a results folder",
+        description="Read a results folder, print the summary table (means with 95%% "
+        "bootstrap CIs, IQM, differences against cl1) and write it with the figures into it.",
+    )
+    report.add_argument("results", type=Path, help="the results folder")
+    report.add_argument("--out", type=Path, default=None,
+                        help="where to write table.md and figures (default: the results folder)")
+    report.add_argument("--baseline", default="cl1", help="the config compared against")
+
+    one = commands.add_parser(
+        "train", help="train one config for one seed under the protocol",
+        description="Train one (config, seed) under lesson 08's protocol and print its score.",
+    )
+    one.add_argument("--config", required=True, type=lambda t: _config_names(t)[0],
+                     help=f"one of {', '.join(PAPER_CONFIGS)}")
+    one.add_argument("--seed", type=_non_negative, default=0, help="the seed (default 0)")
+    one.add_argument("--out", type=Path, default=None,
+                     help="also write the result file into this results folder")
+    one.add_argument("--quick", action="store_true", help="tiny budgets (a smoke run)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser().parse_args(argv)
+    if args.command == "reproduce":
+        return _reproduce(args, _command_line(argv))
+    if args.command == "report":
+        return _report(args)
+    return _train_one(args, _command_line(argv))
+
+
+def _reproduce(args, command: str) -> int:
+    from .experiments import default_executor, run_grid
+
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    executor = default_executor(args.workers)
+    try:
+        paths = run_grid(
+            args.configs, seeds, args.out, executor=executor, progress=not args.no_progress,
+            quick=args.quick, seeds_per_task=args.seeds_per_task, command=command,
+        )
+    finally:
+        executor.shutdown(cancel_futures=True)
+    print(f"{len(paths)} result files in {args.out}")
+    return 0
+
+
+def _report(args) -> int:
+    from .experiments import load_results
+    from .report import write_report
+
+    try:
+        results = load_results(args.results)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    for path, reason in results.errors.items():
+        print(f"skipped {path}: {reason}", file=sys.stderr)
+    if not results:
+        print(f"error: no readable result files in {args.results}", file=sys.stderr)
+        return 2
+    out = args.out or args.results
+    try:
+        table = write_report(results, out, baseline=args.baseline)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(table)
+    print(f"\nwrote {out / 'table.md'} and the figures beside it")
+    return 0
+
+
+def _train_one(args, command: str) -> int:
+    from .experiments import protocol_config, quick_config, save_result
+    from .train import train
+
+    prepare = quick_config if args.quick else protocol_config
+    config = replace(prepare(PAPER_CONFIGS[args.config]), seed=args.seed)
+    result = train(config, progress=True)
+    scored = result.scores[result.scoring_started :] if result.scoring_started >= 0 else []
+    if len(scored) == 0:
+        print(f"{args.config} seed {args.seed}: no scored episode within {result.steps} steps")
+    else:
+        print(
+            f"{args.config} seed {args.seed}: score {scored.mean():.1f} over {len(scored)} "
+            f"scored episodes ({result.steps} steps, {result.seconds:.0f} s)"
+        )
+    if args.out is not None:
+        print(f"wrote {save_result(result, args.out, command)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

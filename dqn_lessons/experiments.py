@@ -1,0 +1,449 @@
+"""Reproducing the paper's comparison: the protocol, the grid runner and its result files.
+
+**Protocol** (the paper's public code, DESIGN.md): learning starts after 1000 stored
+transitions; an episode is *scored* once the base ε has decayed to ε_min + 0.01 (≈ 5500 steps
+into a run); a run lasts for 1000 scored episodes and its score is the mean episode length
+over them. A run whose agent keeps reaching 4000 steps would take up to 4 million steps, so
+each run is capped at :data:`STEP_CAP` environment steps; a capped run is marked
+``complete=False`` and scored on the episodes it finished (none of the shipped runs needed
+it — see ``results/paper/README.md``).
+
+**Runner**: :func:`run_grid` trains every (config, seed) pair, one JSON file per pair, written
+atomically (a temporary file, then a rename) by the parent process as soon as its group of
+seeds finishes; a grid that is interrupted resumes where it stopped and skips the finished
+files. Seeds of one config are trained together by :func:`~dqn_lessons.batched.train_many`.
+Any :class:`concurrent.futures.Executor` runs the groups — local processes by default, or a
+Dask cluster through ``distributed.Client(...).get_executor()``.
+
+>>> from dqn_lessons.config import PAPER_CONFIGS
+>>> protocol_config(PAPER_CONFIGS["norm8"]).score_below_epsilon
+0.011
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import json
+import math
+import multiprocessing
+import os
+import subprocess
+import tempfile
+import time
+import warnings
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from . import __version__
+from .config import PAPER_CONFIGS, DQNConfig
+
+__all__ = [
+    "SCORED_EPISODES",
+    "STEP_CAP",
+    "Run",
+    "Results",
+    "protocol_config",
+    "quick_config",
+    "resolve_configs",
+    "run_grid",
+    "load_results",
+    "load_run",
+    "save_result",
+]
+
+FORMAT = "dqn_lessons.run/1"
+SCORED_EPISODES = 1000
+"""Scored episodes per run (the paper's code)."""
+STEP_CAP = 1_500_000
+"""Environment steps after which a run stops even if it has not finished its scored
+episodes: 1000 scored episodes at an average score of ≈ 1500. At the paper's scores (≈ 250) a
+run takes ≈ 260 000 steps."""
+SCORING_MARGIN = 0.01
+"""Scoring begins once the base ε ≤ ε_min + this (the paper's code)."""
+
+
+def protocol_config(config: DQNConfig) -> DQNConfig:
+    """``config`` under lesson 08's protocol: 1000 scored episodes, scored from ε ≤ ε_min + 0.01."""
+    return replace(
+        config,
+        episodes=SCORED_EPISODES,
+        score_below_epsilon=round(config.epsilon_min + SCORING_MARGIN, 12),
+        max_steps=STEP_CAP,
+    )
+
+
+def quick_config(config: DQNConfig) -> DQNConfig:
+    """The same protocol on a tiny budget (CI and quick mode): the same code path, in seconds.
+
+    Learning starts after 200 transitions, ε decays 10× faster (so scoring begins after
+    ≈ 450 learning steps), and a run is 10 scored episodes, capped at 6000 steps.
+    """
+    return replace(
+        protocol_config(config),
+        learning_starts=200,
+        epsilon_decay=0.01,
+        episodes=10,
+        max_steps=6000,
+    )
+
+
+@dataclass(frozen=True)
+class Run:
+    """One (config, seed) run as stored in its result file.
+
+    Attributes:
+        name: the config's name (``"cl1"``, ``"norm8"``, …).
+        seed: the seed.
+        config: the full :class:`~dqn_lessons.config.DQNConfig`.
+        scores: (episodes,) int64, every episode's score, scored or not.
+        epsilons, losses: (episodes,) float64 (losses are NaN before learning started).
+        steps: environment steps; seconds: wall time of its group of seeds until it finished.
+        learning_started, scoring_started: episode indices (-1: never).
+        complete: False if the run hit its step cap before its scored episodes were done.
+        meta: package version, git commit, command, creation time.
+    """
+
+    name: str
+    seed: int
+    config: DQNConfig
+    scores: np.ndarray
+    epsilons: np.ndarray
+    losses: np.ndarray
+    steps: int
+    seconds: float
+    learning_started: int
+    scoring_started: int
+    complete: bool
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def scored(self) -> np.ndarray:
+        """(n,) int64: the scores of the scored episodes."""
+        if self.scoring_started < 0:
+            return self.scores[:0]
+        return self.scores[self.scoring_started :]
+
+    @property
+    def score(self) -> float:
+        """The run's score: the mean of its scored episodes (ValueError if it has none)."""
+        if self.scored.size == 0:
+            raise ValueError(f"{self.name} seed {self.seed} has no scored episode")
+        return float(self.scored.mean())
+
+
+class Results(dict):
+    """``{config name: [Run, ...]}`` (runs sorted by seed), plus ``errors``: the files that
+    could not be read, ``{path: reason}``."""
+
+    def __init__(self, *args, errors: dict[str, str] | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.errors = errors or {}
+
+    def scores(self) -> dict[str, np.ndarray]:
+        """``{name: (runs,) float64}``: each run's score, for :mod:`dqn_lessons.stats`."""
+        return {name: np.array([run.score for run in runs]) for name, runs in self.items()}
+
+    def scored(self) -> dict[str, list[np.ndarray]]:
+        """``{name: [scored episode scores of each run]}``, for the running-average figures."""
+        return {name: [run.scored for run in runs] for name, runs in self.items()}
+
+
+# ----------------------------------------------------------------------------------------------
+# Result files
+# ----------------------------------------------------------------------------------------------
+
+
+def run_path(out_dir: Path, name: str, seed: int) -> Path:
+    """Where the result of (``name``, ``seed``) lives: ``out_dir/name/seed-0007.json``."""
+    return Path(out_dir) / name / f"seed-{seed:04d}.json"
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+            text=True, timeout=5, check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def _config_to_dict(config: DQNConfig) -> dict:
+    data = dataclasses.asdict(config)
+    data["hidden_sizes"] = list(config.hidden_sizes)
+    return data
+
+
+def _config_from_dict(data: dict) -> DQNConfig:
+    data = dict(data)
+    data["hidden_sizes"] = tuple(data["hidden_sizes"])
+    return DQNConfig(**data)
+
+
+def _floats(values: np.ndarray, digits: int = 6) -> list:
+    """Floats rounded to ``digits`` significant digits; NaN as JSON null."""
+    return [None if not math.isfinite(v) else float(f"{v:.{digits}g}") for v in values.tolist()]
+
+
+def _result_record(result, meta: dict) -> dict:
+    """A JSON-ready record of one :class:`~dqn_lessons.train.TrainResult`."""
+    config = result.config
+    scored = 0 if result.scoring_started < 0 else len(result.scores) - result.scoring_started
+    return {
+        "format": FORMAT,
+        "name": config.name,
+        "seed": config.seed,
+        "config": _config_to_dict(config),
+        "scores": result.scores.tolist(),
+        "epsilons": _floats(result.epsilons),
+        "losses": _floats(result.losses),
+        "steps": int(result.steps),
+        "seconds": round(float(result.seconds), 3),
+        "learning_started": int(result.learning_started),
+        "scoring_started": int(result.scoring_started),
+        "complete": bool(scored >= config.episodes),
+        **meta,
+    }
+
+
+def run_meta(command: str) -> dict:
+    """What every result file records about how it was made."""
+    return {"package_version": __version__, "git_commit": _git_commit(), "command": command}
+
+
+def save_result(result, out_dir: str | os.PathLike, command: str) -> Path:
+    """Write one :class:`~dqn_lessons.train.TrainResult` into a results folder (atomically)."""
+    created = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    record = _result_record(result, {**run_meta(command), "created": created})
+    path = run_path(Path(out_dir), record["name"], record["seed"])
+    write_atomically(path, record)
+    return path
+
+
+def write_atomically(path: Path, record: dict) -> None:
+    """Write ``record`` as JSON to ``path`` through a temporary file and a rename, so a
+    reader (or an interrupted run) never sees half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(record, f, separators=(",", ":"))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _array(record: dict, key: str, dtype) -> np.ndarray:
+    values = record[key]
+    if not isinstance(values, list):
+        raise ValueError(f"{key!r} must be a list")
+    if dtype is np.float64:
+        values = [math.nan if v is None else v for v in values]
+    return np.asarray(values, dtype=dtype)
+
+
+def load_run(path: str | os.PathLike) -> Run:
+    """Read one result file. Raises ValueError naming the file and what is wrong with it."""
+    path = Path(path)
+    try:
+        record = json.loads(path.read_text())
+        if not isinstance(record, dict) or record.get("format") != FORMAT:
+            raise ValueError(f"not a {FORMAT} result (format={record.get('format')!r})")
+        config = _config_from_dict(record["config"])
+        scores = _array(record, "scores", np.int64)
+        epsilons = _array(record, "epsilons", np.float64)
+        losses = _array(record, "losses", np.float64)
+        if not (scores.ndim == epsilons.ndim == losses.ndim == 1) or not (
+            len(scores) == len(epsilons) == len(losses)
+        ):
+            raise ValueError("scores, epsilons and losses must be 1-D lists of one length")
+        meta_keys = ("package_version", "git_commit", "command", "created")
+        return Run(
+            name=str(record["name"]),
+            seed=int(record["seed"]),
+            config=config,
+            scores=scores,
+            epsilons=epsilons,
+            losses=losses,
+            steps=int(record["steps"]),
+            seconds=float(record["seconds"]),
+            learning_started=int(record["learning_started"]),
+            scoring_started=int(record["scoring_started"]),
+            complete=bool(record["complete"]),
+            meta={k: record.get(k) for k in meta_keys},
+        )
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as error:
+        reason = f"missing field {error}" if isinstance(error, KeyError) else str(error)
+        raise ValueError(f"{path}: unreadable result file: {reason}") from error
+
+
+def load_results(path: str | os.PathLike) -> Results:
+    """Load every result file under ``path`` (a folder as written by :func:`run_grid`).
+
+    A file that cannot be read is reported by name (a warning, and ``Results.errors``); the
+    others are still loaded.
+
+    Returns:
+        :class:`Results`: ``{config name: [Run, ...]}`` with runs sorted by seed.
+
+    Raises:
+        ValueError: if ``path`` is not a folder.
+    """
+    root = Path(path)
+    if not root.is_dir():
+        raise ValueError(f"path must be a results folder, got {str(root)!r} (not a directory)")
+    runs: dict[str, list[Run]] = {}
+    errors: dict[str, str] = {}
+    for file in sorted(root.rglob("seed-*.json")):
+        try:
+            run = load_run(file)
+        except ValueError as error:
+            errors[str(file)] = str(error)
+            warnings.warn(str(error), stacklevel=2)
+            continue
+        runs.setdefault(run.name, []).append(run)
+    ordered = {name: sorted(rs, key=lambda r: r.seed) for name, rs in sorted(runs.items())}
+    return Results(ordered, errors=errors)
+
+
+# ----------------------------------------------------------------------------------------------
+# The grid
+# ----------------------------------------------------------------------------------------------
+
+
+def resolve_configs(configs: Iterable[str | DQNConfig] | Mapping[str, DQNConfig]) -> list:
+    """Names of ``PAPER_CONFIGS`` and/or DQNConfig objects → a list of DQNConfigs.
+
+    Raises:
+        ValueError: for an unknown name (listing the known ones) or two configs with one name.
+    """
+    if isinstance(configs, Mapping):
+        configs = list(configs.values())
+    if isinstance(configs, (str, DQNConfig)):
+        configs = [configs]
+    resolved = []
+    for item in configs:
+        if isinstance(item, DQNConfig):
+            resolved.append(item)
+        elif isinstance(item, str) and item in PAPER_CONFIGS:
+            resolved.append(PAPER_CONFIGS[item])
+        else:
+            raise ValueError(
+                f"configs: unknown config {item!r}; known: {', '.join(PAPER_CONFIGS)}"
+            )
+    names = [c.name for c in resolved]
+    if len(set(names)) != len(names):
+        raise ValueError(f"configs: names must be distinct, got {names}")
+    if not resolved:
+        raise ValueError("configs must name at least one config")
+    return resolved
+
+
+def _check_seeds(seeds: Iterable[int]) -> list[int]:
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("seeds must hold at least one seed")
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
+            raise ValueError(f"seeds must be ints >= 0, got {s!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct, got {seeds}")
+    return [int(s) for s in seeds]
+
+
+def _run_group(config: DQNConfig, seeds: Sequence[int], meta: dict) -> list[dict]:
+    """Train ``config`` for ``seeds`` (in one process) and return their JSON-ready records.
+
+    Top-level, so that process pools and Dask can pickle it. One seed runs through the plain
+    ``train``; several run in lockstep through ``train_many``.
+    """
+    from .batched import train_many
+    from .train import train
+
+    if len(seeds) == 1:
+        results = [train(replace(config, seed=seeds[0]), progress=False)]
+    else:
+        results = train_many(config, seeds, progress=False)
+    created = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    return [_result_record(r, {**meta, "created": created}) for r in results]
+
+
+def default_executor(workers: int | None = None) -> concurrent.futures.Executor:
+    """Local worker processes (``spawn``: a clean interpreter each), one per core by default."""
+    workers = workers or os.cpu_count() or 1
+    return concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn")
+    )
+
+
+def run_grid(
+    configs,
+    seeds: Iterable[int],
+    out_dir: str | os.PathLike,
+    executor: concurrent.futures.Executor | None = None,
+    progress: bool = True,
+    *,
+    quick: bool = False,
+    seeds_per_task: int = 10,
+    command: str | None = None,
+) -> list[Path]:
+    """Run every (config, seed) pair under the protocol; skip pairs already on disk.
+
+    Args:
+        configs: names of ``PAPER_CONFIGS`` and/or DQNConfig objects (their ``name`` names
+            the result folder); the protocol (:func:`protocol_config`, or :func:`quick_config`
+            when ``quick``) is applied to each.
+        seeds: distinct ints >= 0.
+        out_dir: the results folder; ``out_dir/<name>/seed-<seed>.json`` per run.
+        executor: any ``concurrent.futures.Executor``; None: local processes, one per core
+            (created and shut down here). For Dask:
+            ``run_grid(..., executor=distributed.Client(address).get_executor())``.
+        progress: a ``tqdm.auto`` bar over runs.
+        quick: tiny budgets through the same code (CI, quick mode).
+        seeds_per_task: seeds trained together in one task (``train_many``).
+        command: recorded in each file (the CLI passes its own command line).
+
+    Returns:
+        The paths of all requested runs' files (existing and new), in (config, seed) order.
+    """
+    configs = resolve_configs(configs)
+    seeds = _check_seeds(seeds)
+    if isinstance(seeds_per_task, bool) or not isinstance(seeds_per_task, int) or seeds_per_task < 1:
+        raise ValueError(f"seeds_per_task must be an int >= 1, got {seeds_per_task!r}")
+    out_dir = Path(out_dir)
+    prepare = quick_config if quick else protocol_config
+    meta = run_meta(
+        command or f"run_grid(configs={[c.name for c in configs]}, seeds={seeds}, quick={quick})"
+    )
+    tasks = []
+    for config in configs:
+        missing = [s for s in seeds if not run_path(out_dir, config.name, s).exists()]
+        for start in range(0, len(missing), seeds_per_task):
+            tasks.append((prepare(config), missing[start : start + seeds_per_task]))
+
+    total = len(configs) * len(seeds)
+    bar = tqdm(total=total, initial=total - sum(len(s) for _, s in tasks), desc="runs",
+               disable=not progress, unit="run")
+    own_executor = executor is None and bool(tasks)
+    if own_executor:
+        executor = default_executor(min(len(tasks), os.cpu_count() or 1))
+    try:
+        futures = [executor.submit(_run_group, cfg, group, meta) for cfg, group in tasks]
+        for future in concurrent.futures.as_completed(futures):
+            for record in future.result():
+                write_atomically(run_path(out_dir, record["name"], record["seed"]), record)
+                bar.update(1)
+    finally:
+        if own_executor:
+            executor.shutdown(cancel_futures=True)
+        bar.close()
+    return [run_path(out_dir, c.name, s) for c in configs for s in seeds]
