@@ -1,0 +1,88 @@
+"""The report of a results folder: the summary table and the paper's figures, as files.
+
+``python -m dqn_lessons report DIR`` calls :func:`write_report`; lesson 08 draws the same
+figures inline.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+from .experiments import Results
+from .plots import paper
+from .stats import format_table, summarise
+
+__all__ = ["write_report", "FIGURES"]
+
+PAPER_ORDER = ("cl1", "modE", "quant", "rec4", "rec8", "norm4", "norm8")
+FIGURES = {
+    "fig5_average_scores.png": "Fig. 5: average score per configuration, with 95 % CIs",
+    "fig6_running_average.png": "Fig. 6: running average through the scored episodes",
+    "fig7_8_overview.png": "Fig. 7/8: one run of cl1 and of norm8, episode by episode",
+    "fig9_modE_quant.png": "Fig. 9: modified ε-greedy and quantile sampling against cl1",
+    "differences.png": "each variant minus cl1, and the probability of improvement",
+}
+
+
+def _order(results: Results) -> list[str]:
+    known = [name for name in PAPER_ORDER if name in results]
+    return known + sorted(name for name in results if name not in PAPER_ORDER)
+
+
+def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "cl1") -> str:
+    """Write ``table.md`` and the figures of :data:`FIGURES` (those the runs allow) to
+    ``out_dir``; return the table.
+
+    Raises:
+        ValueError: if ``baseline`` has no runs, or a run has no scored episode.
+    """
+    if baseline not in results:
+        raise ValueError(f"baseline {baseline!r} has no runs; configs: {', '.join(results)}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    order = _order(results)
+    scores = {name: results.scores()[name] for name in order}
+    rows = summarise(scores, baseline=baseline)
+    table = format_table(rows)
+    runs = sum(len(r) for r in results.values())
+    steps = sum(run.steps for rs in results.values() for run in rs)
+    lines = [
+        f"# Summary of {runs} runs ({steps / 1e6:.1f} M environment steps)",
+        "",
+        "Run score = mean episode length over the run's scored episodes; 95 % bootstrap CIs "
+        "over seeds (BCa); IQM = interquartile mean of run scores; P(better) = probability "
+        f"that a run of the config beats a run of {baseline}.",
+        "",
+        table,
+        "",
+    ]
+    incomplete = [f"{r.name}/{r.seed}" for rs in results.values() for r in rs if not r.complete]
+    if incomplete:
+        lines.append(f"Runs stopped by the step cap before 1000 scored episodes: {incomplete}")
+    (out_dir / "table.md").write_text("\n".join(lines))
+
+    with matplotlib.rc_context({"figure.dpi": 100}):
+        figures = {
+            "fig5_average_scores.png": paper.plot_average_scores(
+                rows, paper_values=paper.PAPER_REPORTED["fig5"]
+            ),
+            "fig6_running_average.png": paper.plot_running_average(
+                {name: results.scored()[name] for name in order}, order=order
+            ),
+            "differences.png": paper.plot_differences(rows, baseline=baseline),
+        }
+        if {"cl1", "norm8"} <= results.keys():
+            figures["fig7_8_overview.png"] = paper.plot_overviews(
+                results["cl1"][0].scored, results["norm8"][0].scored
+            )
+        if {"cl1", "modE", "quant"} <= results.keys():
+            figures["fig9_modE_quant.png"] = paper.plot_modE_quant(
+                rows, paper_values=paper.PAPER_REPORTED["fig9"]
+            )
+        for name, figure in figures.items():
+            figure.savefig(out_dir / name, bbox_inches="tight")
+            matplotlib.pyplot.close(figure)
+    return "\n".join(lines)
