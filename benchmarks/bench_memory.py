@@ -13,6 +13,10 @@ approach taken by the paper's public code (github: kaoulis/clusteredDQN): a ``de
 transition tuples, ``pandas.cut`` bins on a DataFrame built from the whole memory for quantile
 sampling, and a Python list of deques with per-centre Python loops for the clusters. They are
 not part of the package and not used anywhere else.
+
+The paper's code has no prioritized replay, so ``PrioritizedMemory`` (a sum tree) is compared
+with ``NaivePrioritizedMemory`` below: the same proportional sampling done the simple O(N)
+way, a cumulative sum over all priorities and a binary search on every ``sample``.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from collections import deque
 import numpy as np
 import pandas as pd
 
-from dqn_lessons.memory import ClusterMemory, QuantileMemory, ReplayMemory
+from dqn_lessons.memory import ClusterMemory, PrioritizedMemory, QuantileMemory, ReplayMemory
 
 STATE_DIM = 4
 MEMORY_SIZE = 2000
@@ -149,6 +153,67 @@ class ReferenceClusterMemory:
         return reference_batch(picked)
 
 
+class NaivePrioritizedMemory:
+    """reference for PrioritizedMemory: proportional sampling without a sum tree.
+
+    Priorities ``p^alpha`` live in one numpy array; ``sample`` takes its cumulative sum (O(N))
+    and binary-searches one stratified prefix sum per segment; ``update_priorities`` is a
+    fancy assignment. Storage and weights as in ``PrioritizedMemory``.
+    """
+
+    def __init__(self, capacity: int, alpha: float = 0.6, beta: float = 0.4) -> None:
+        self.capacity, self.alpha, self.beta = capacity, alpha, beta
+        self.states = np.zeros((capacity, STATE_DIM), dtype=np.float32)
+        self.actions = np.zeros(capacity, dtype=np.int64)
+        self.rewards = np.zeros(capacity, dtype=np.float32)
+        self.next_states = np.zeros((capacity, STATE_DIM), dtype=np.float32)
+        self.terminated = np.zeros(capacity, dtype=np.float32)
+        self.priorities = np.zeros(capacity)
+        self.max_priority, self.next_slot, self.size = 1.0, 0, 0
+        self.rng = np.random.default_rng(0)
+
+    def add(self, state, action, reward, next_state, terminated) -> None:
+        slot = self.next_slot
+        self.states[slot], self.actions[slot], self.rewards[slot] = state, action, reward
+        self.next_states[slot], self.terminated[slot] = next_state, terminated
+        self.priorities[slot] = self.max_priority
+        self.next_slot = (slot + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size: int, state=None) -> tuple:
+        cumulative = np.cumsum(self.priorities[: self.size])
+        segment = cumulative[-1] / batch_size
+        prefix_sums = (np.arange(batch_size) + self.rng.random(batch_size)) * segment
+        slots = np.minimum(np.searchsorted(cumulative, prefix_sums, side="right"), self.size - 1)
+        chosen = self.priorities[slots]
+        weights = ((chosen.min() / chosen) ** self.beta).astype(np.float32)
+        return (self.states[slots], self.actions[slots], self.rewards[slots],
+                self.next_states[slots], self.terminated[slots], slots, weights)
+
+    def update_priorities(self, indices, td_errors) -> None:
+        priorities = (np.abs(td_errors) + 1e-6) ** self.alpha
+        self.priorities[indices] = priorities
+        self.max_priority = max(self.max_priority, float(priorities.max()))
+
+
+def prioritized_updater(memory, seed: int = 0):
+    """A function that updates the priorities of one fresh batch's slots with random errors.
+
+    The batches' slots and errors are drawn up front, so only ``update_priorities`` is timed.
+    """
+    rng = np.random.default_rng(seed)
+    size = len(memory) if isinstance(memory, PrioritizedMemory) else memory.size
+    slots = rng.integers(0, size, size=(64, BATCH_SIZE))
+    errors = rng.normal(size=(64, BATCH_SIZE))
+    position = iter(range(10**12))
+
+    def update():
+        i = next(position) % 64
+        memory.update_priorities(slots[i], errors[i])
+
+    return update
+
+
 # ----------------------------------------------------------------------------------------------
 # Timing helpers and data
 # ----------------------------------------------------------------------------------------------
@@ -227,6 +292,11 @@ def comparison_table(repeats: int, quick: bool) -> None:
     lean_clusters = filled_reference(
         ReferenceClusterMemory(MEMORY_SIZE, BATCH_SIZE, N_CLUSTERS, materialise=False), fill
     )
+    prioritized = filled(PrioritizedMemory(MEMORY_SIZE, STATE_DIM, seed=0), fill)
+    naive_prioritized = filled(NaivePrioritizedMemory(MEMORY_SIZE), fill)
+    for memory in (prioritized, naive_prioritized):  # unequal priorities, as after learning
+        errors = np.random.default_rng(1).normal(size=MEMORY_SIZE)
+        memory.update_priorities(np.arange(MEMORY_SIZE), errors)
 
     def stream_adder(memory, reference_format):
         position = iter(range(10**12))
@@ -258,12 +328,20 @@ def comparison_table(repeats: int, quick: bool) -> None:
         ("  vs lean reference: weighted sample",
          lambda: clusters.sample(BATCH_SIZE, state=current),
          lambda: lean_clusters.weighted_sample(current.reshape(1, -1)), None, fast, slow * 5),
+        # reference = NaivePrioritizedMemory (O(N) cumulative sum), not the paper's code
+        ("prioritized add (vs naive PER)", stream_adder(prioritized, False),
+         stream_adder(naive_prioritized, False), None, fast, fast),
+        ("prioritized sample (vs naive PER)", lambda: prioritized.sample(BATCH_SIZE),
+         lambda: naive_prioritized.sample(BATCH_SIZE), None, fast, fast),
+        ("prioritized update_priorities (vs naive)", prioritized_updater(prioritized),
+         prioritized_updater(naive_prioritized), None, fast, fast),
     ]
     yardstick = median_time(lambda: uniform.sample(BATCH_SIZE), repeats, fast)
     print(f"Memory {MEMORY_SIZE}, batch {BATCH_SIZE}, state_dim {STATE_DIM}, k={N_CLUSTERS}; "
           f"median of {repeats} repeats.")
-    print("reference = the paper's public code's approach, re-implemented in this file.\n")
-    header = (f"{'operation':38s} {'ours':>11s} {'reference':>11s} {'ratio':>8s} "
+    print("reference = the paper's public code's approach, re-implemented in this file; for "
+          "the prioritized rows, NaivePrioritizedMemory (O(N) cumsum + searchsorted).\n")
+    header = (f"{'operation':42s} {'ours':>11s} {'reference':>11s} {'ratio':>8s} "
               f"{'goal':>7s} {'ours/yardstick':>15s}")
     print(header)
     print("-" * len(header))
@@ -272,7 +350,8 @@ def comparison_table(repeats: int, quick: bool) -> None:
         ref_time = median_time(ref, repeats, ref_calls)
         ratio = ref_time / ours_time
         goal_text = "" if goal is None else (f">={goal}x " + ("ok" if ratio >= goal else "MISS"))
-        print(f"{name:38s} {fmt(ours_time)} {fmt(ref_time)} {ratio:7.0f}x {goal_text:>7s} "
+        ratio_text = f"{ratio:7.0f}x" if ratio >= 10 else f"{ratio:7.2f}x"  # < 1: ours slower
+        print(f"{name:42s} {fmt(ours_time)} {fmt(ref_time)} {ratio_text} {goal_text:>7s} "
               f"{ours_time / yardstick:14.1f}x")
     _, refills = width.sample(BATCH_SIZE), width.last_refills
     print(f"\n(width bins on this memory refilled {refills} of {BATCH_SIZE} draws; the "
@@ -293,20 +372,30 @@ def capacity_table(repeats: int, capacities: list[int]) -> None:
         "ClusterMemory k=8": lambda c: ClusterMemory(
             c, STATE_DIM, N_CLUSTERS, weighting="normalised", seed=0
         ),
+        "PrioritizedMemory": lambda c: PrioritizedMemory(c, STATE_DIM, seed=0),
+        "naive PER (O(N) cumsum)": lambda c: NaivePrioritizedMemory(c),
     }
     transitions = cartpole_like_transitions(max(capacities) + 2000, seed=1)
     current = transitions[0][0]
     for name, build in builders.items():
-        cells = []
+        cells, update_cells = [], []
         for capacity in capacities:
             memory = filled(build(capacity), transitions[:capacity])
+            if hasattr(memory, "update_priorities"):  # unequal priorities, as after learning
+                errors = np.random.default_rng(1).normal(size=capacity)
+                memory.update_priorities(np.arange(capacity), errors)
             extra = iter(transitions[capacity:] * 1000)
             add_time = median_time(lambda m=memory, e=extra: m.add(*next(e)), repeats, 200)
             sample_time = median_time(
                 lambda m=memory: m.sample(BATCH_SIZE, state=current), repeats, 200
             )
             cells.append(f"{fmt(add_time)} {fmt(sample_time)}")
+            if hasattr(memory, "update_priorities"):  # its time goes in the sample column
+                update_time = median_time(prioritized_updater(memory), repeats, 200)
+                update_cells.append(f"{'':11s} {fmt(update_time)}")
         print(f"{name:26s} " + " ".join(cells))
+        if update_cells:
+            print(f"{'  update_priorities (64)':26s} " + " ".join(update_cells))
 
 
 def cluster_count_table(repeats: int, counts: list[int], with_reference: bool) -> None:

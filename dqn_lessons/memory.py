@@ -27,6 +27,19 @@ oldest) and returns a :class:`Batch` of numpy arrays from ``sample``. They diffe
     centre's state is to the agent's current state (§III-F): :func:`normalised_weights` or
     :func:`reciprocal_weights`.
 
+``PrioritizedMemory`` (lesson 09)
+    Proportional prioritized experience replay (Schaul et al., 2016), the baseline the paper
+    discusses in its related work (§II-B): every transition has a priority ``p = |delta| + e``
+    from its last TD error ``delta`` and is drawn with probability ``P(i) = p_i^alpha /
+    sum_k p_k^alpha``, kept in a :class:`SumTree` so that drawing and updating cost
+    O(log N). Importance-sampling weights undo the bias this puts into the gradient. Where
+    the paper's memories spread a batch over the *state space* (coverage: rare states are
+    drawn because they lie far from the common ones, whatever the network thinks of them),
+    PER favours *surprise*: transitions the network currently predicts badly, wherever they
+    lie. A rare state the network already fits well is seldom replayed, and, as the paper
+    notes, a small memory may have evicted the rare valuable experiences before either
+    criterion can pick them.
+
 Every random choice comes from the memory's own ``numpy.random.Generator`` (``seed``), so the
 same seed and the same additions give the same batches.
 
@@ -53,6 +66,8 @@ __all__ = [
     "ReplayMemory",
     "QuantileMemory",
     "ClusterMemory",
+    "PrioritizedMemory",
+    "SumTree",
     "normalised_weights",
     "reciprocal_weights",
     "largest_remainder_shares",
@@ -71,7 +86,9 @@ class Batch(NamedTuple):
             else 0.0 -- so a target is ``r + gamma * (1 - terminated) * max_a Q(s', a)``.
             A time-limit truncation is *not* terminated: it is stored as 0.0 and bootstraps.
         indices: (B,) int64, the storage slots the transitions came from.
-        weights: None here; importance-sampling weights for prioritized replay.
+        weights: (B,) float32 importance-sampling weights (at most 1) from
+            :class:`PrioritizedMemory`, by which each transition's loss is multiplied;
+            None for the other memories.
     """
 
     states: np.ndarray
@@ -207,11 +224,20 @@ class _Storage:
         )
 
 
-def _check_sample_request(batch_size: object, stored: int) -> int:
-    """Validate a batch size and that the memory holds something to sample."""
+def _check_sample_request(batch_size: object, stored: int, at_most_stored: bool = False) -> int:
+    """Validate a batch size and that the memory holds something to sample.
+
+    With ``at_most_stored`` (the uniform and prioritized ring buffers), a batch may not be
+    larger than the number of ``stored`` transitions either.
+    """
     batch_size = _check_positive_int(batch_size, "batch_size")
     if stored == 0:
         raise ValueError("cannot sample from an empty memory: add transitions first")
+    if at_most_stored and batch_size > stored:
+        raise ValueError(
+            f"batch_size must be in [1, {stored}]: {batch_size} is larger than the "
+            f"memory holds ({stored} transitions)"
+        )
     return batch_size
 
 
@@ -283,12 +309,7 @@ class ReplayMemory:
         Raises:
             ValueError: if ``batch_size`` < 1 or larger than the memory holds.
         """
-        batch_size = _check_sample_request(batch_size, self._size)
-        if batch_size > self._size:
-            raise ValueError(
-                f"batch_size must be in [1, {self._size}]: {batch_size} is larger than the "
-                f"memory holds ({self._size} transitions)"
-            )
+        batch_size = _check_sample_request(batch_size, self._size, at_most_stored=True)
         slots = self._rng.integers(0, self._size, size=batch_size)
         return self._storage.gather(slots)
 
@@ -825,3 +846,376 @@ class ClusterMemory:
         # a full one occupies them all: a uniform position below its size is a stored one.
         positions = (self._rng.random(batch_size) * self._sizes[clusters]).astype(np.int64)
         return self._storage.gather(clusters * self.cluster_capacity + positions)
+
+
+# ----------------------------------------------------------------------------------------------
+# Prioritized experience replay (Schaul et al., 2016; the paper's related work, §II-B)
+# ----------------------------------------------------------------------------------------------
+
+
+def _check_real(
+    value: object, name: str, low: float, high: float = math.inf, low_inclusive: bool = True
+) -> float:
+    """Return ``value`` as a finite float in [low, high] (or (low, high]), else a ValueError."""
+    if math.isinf(high):
+        allowed = f"{'>=' if low_inclusive else '>'} {low}"
+    else:
+        allowed = f"in {'[' if low_inclusive else '('}{low}, {high}]"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{name} must be a number {allowed}, got {value!r}")
+    number = float(value)
+    above_low = number >= low if low_inclusive else number > low
+    if not (math.isfinite(number) and above_low and number <= high):
+        raise ValueError(f"{name} must be a finite number {allowed}, got {value!r}")
+    return number
+
+
+class SumTree:
+    """A binary tree over preallocated arrays in which every node holds the sum of its leaves.
+
+    The ``capacity`` values sit in the leaves of a complete binary tree of ``leaves`` leaves
+    (the next power of two), stored heap-style in one float64 array of ``2 * leaves`` nodes:
+    node 1 is the root, node ``n`` has children ``2n`` and ``2n + 1``, and value ``i`` is node
+    ``leaves + i`` (node 0 is unused; leaves past ``capacity`` stay 0). Changing a value
+    recomputes the sums on its path to the root, O(log N); so does finding the value whose
+    cumulative range ``[v_0 + ... + v_{i-1}, v_0 + ... + v_i)`` contains a prefix sum, by
+    walking down from the root: go left if the prefix sum is below the left child's sum, else
+    subtract that sum and go right.
+
+    In numpy every level of the walk costs a few calls over the whole batch, so at the paper's
+    memory of 2000 a plain ``np.cumsum`` over all values plus ``np.searchsorted`` (O(N), but
+    two calls) is as fast; the tree wins from about 10 000 values on, and by far at 100 000
+    (``benchmarks/bench_memory.py`` measures both).
+
+    Args:
+        capacity: the number of values (an int >= 1).
+
+    Example:
+        >>> tree = SumTree(4)
+        >>> tree.update_many([0, 1, 2, 3], [1.0, 0.0, 2.0, 1.0])  # cumulative: 1, 1, 3, 4
+        >>> tree.total
+        4.0
+        >>> tree.find([0.0, 0.99, 1.0, 2.5, 3.0]).tolist()  # value 1 is 0: its range is empty
+        [0, 0, 2, 2, 3]
+        >>> tree.update(1, 5.0)
+        >>> tree.total, tree.values.tolist()
+        (9.0, [1.0, 5.0, 2.0, 1.0])
+    """
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = _check_positive_int(capacity, "capacity")
+        self.leaves = 1 << (self.capacity - 1).bit_length()  # the next power of two
+        self.depth = self.leaves.bit_length() - 1  # levels below the root: leaves = 2**depth
+        self._nodes = np.zeros(2 * self.leaves, dtype=np.float64)
+        # Views, not copies: the children of node n are nodes 2n and 2n + 1, so
+        # _left_sums[n] and _right_sums[n] are the sums of node n's left and right subtrees.
+        self._left_sums = self._nodes[0::2]
+        self._right_sums = self._nodes[1::2]
+
+    @property
+    def total(self) -> float:
+        """The sum of all values (the root)."""
+        return float(self._nodes[1])
+
+    @property
+    def values(self) -> np.ndarray:
+        """(capacity,) float64: the values, a copy."""
+        return self._nodes[self.leaves : self.leaves + self.capacity].copy()
+
+    def update(self, index: int, value: float) -> None:
+        """Set value ``index`` to ``value`` (finite, >= 0) and recompute the sums above it.
+
+        A scalar loop over the ``depth`` levels: it runs on every ``add``, where a few numpy
+        scalar operations cost less than building index arrays.
+        """
+        if not 0 <= index < self.capacity:
+            raise ValueError(f"index must be in [0, {self.capacity - 1}], got {index}")
+        if not value >= 0.0 or not math.isfinite(value):
+            raise ValueError(f"value must be a finite number >= 0, got {value!r}")
+        nodes = self._nodes
+        node = self.leaves + int(index)
+        nodes[node] = value
+        node //= 2
+        while node >= 1:  # each parent = left child + right child, up to the root
+            nodes[node] = nodes[2 * node] + nodes[2 * node + 1]
+            node //= 2
+
+    def update_many(self, indices, values) -> None:
+        """Set several values at once; for a repeated index the last write wins.
+
+        The leaves are written first, then the parents of every changed leaf are recomputed
+        one level at a time, each level from the finished level below it, so the cost is
+        O(B log N) in ``depth`` numpy operations over arrays of B nodes. (Leaves that share
+        a parent make it appear several times in a level; it gets the same sum each time.)
+
+        Args:
+            indices: (B,) ints in [0, capacity).
+            values: (B,) finite floats >= 0.
+
+        Raises:
+            ValueError: on mismatched shapes, an index out of range or a bad value.
+        """
+        indices = np.asarray(indices)
+        values = np.asarray(values, dtype=np.float64)
+        if indices.ndim != 1 or indices.dtype.kind not in "iu":
+            raise ValueError(f"indices must be a 1-D array of ints, got {indices!r}")
+        if values.shape != indices.shape:
+            raise ValueError(
+                f"values must have the shape of indices {indices.shape}, got {values.shape}"
+            )
+        if indices.size == 0:
+            return
+        if indices.min() < 0 or indices.max() >= self.capacity:
+            raise ValueError(f"indices must be in [0, {self.capacity - 1}], got {indices}")
+        if not (np.isfinite(values).all() and (values >= 0).all()):
+            raise ValueError(f"values must be finite numbers >= 0, got {values}")
+        self._update_many(indices, values)
+
+    def _update_many(self, indices: np.ndarray, values: np.ndarray) -> None:
+        """:meth:`update_many` on validated, non-empty (B,) int and float64 arrays."""
+        # Last write wins: the first occurrence of each index in the reversed order.
+        unique, first_in_reversed = np.unique(indices[::-1], return_index=True)
+        nodes = self.leaves + unique
+        self._nodes[nodes] = values[::-1][first_in_reversed]
+        for _ in range(self.depth):  # level by level, from the leaves' parents to the root
+            nodes >>= 1  # the parents (n // 2)
+            self._nodes[nodes] = self._left_sums[nodes] + self._right_sums[nodes]
+
+    def get(self, indices: np.ndarray) -> np.ndarray:
+        """(B,) float64: the values at ``indices`` ((B,) ints in [0, capacity), unchecked)."""
+        return self._nodes[self.leaves + indices]
+
+    def find(self, prefix_sums) -> np.ndarray:
+        """For each prefix sum, the index whose cumulative range contains it.
+
+        All queries walk down the tree together, one level per step, in a handful of numpy
+        operations over the B queries per level. A query never ends on a zero value while the
+        total is positive: float rounding (a prefix sum at or just past the end of a subtree's
+        range, or past the total) can make the walk end on an empty leaf just after the range;
+        such a query is moved to the nearest non-zero value before it.
+
+        Args:
+            prefix_sums: (B,) finite floats >= 0, normally in [0, total).
+
+        Returns:
+            (B,) int64 indices in [0, capacity): for prefix sums below the total the same as
+            ``np.searchsorted(np.cumsum(values), prefix_sums, side="right")`` (up to float
+            rounding), at or past the total the last non-zero value.
+
+        Raises:
+            ValueError: if ``prefix_sums`` is not 1-D, or has a negative or non-finite entry.
+        """
+        remaining = np.asarray(prefix_sums, dtype=np.float64)
+        if remaining.ndim != 1 or not (np.isfinite(remaining).all() and (remaining >= 0).all()):
+            raise ValueError(
+                f"prefix_sums must be a 1-D array of finite numbers >= 0, got {prefix_sums!r}"
+            )
+        return self._find(remaining.copy())
+
+    def _find(self, remaining: np.ndarray) -> np.ndarray:
+        """:meth:`find` on validated (B,) float64 prefix sums, which it overwrites."""
+        node = np.ones(remaining.size, dtype=np.int64)  # every query starts at the root
+        for _ in range(self.depth):
+            left_sum = self._left_sums[node]
+            go_right = remaining >= left_sum  # past the left subtree's range: skip it
+            np.subtract(remaining, left_sum, out=remaining, where=go_right)
+            node += node  # the left child 2n ...
+            node += go_right  # ... or the right child 2n + 1
+        landed_on_zero = self._nodes[node] == 0.0
+        if landed_on_zero.any() and self._nodes[1] > 0.0:  # rare: rounding (see above)
+            non_zero = np.flatnonzero(self._nodes[self.leaves :])
+            before = np.searchsorted(non_zero, node[landed_on_zero] - self.leaves) - 1
+            node[landed_on_zero] = self.leaves + non_zero[np.maximum(before, 0)]
+        return node - self.leaves
+
+
+class PrioritizedMemory:
+    """Proportional prioritized experience replay over a ring buffer (Schaul et al., 2016).
+
+    The paper's related work (§II-B): transition ``i`` has a priority ``p_i = |delta_i| + e``
+    from its latest TD error ``delta_i`` and is drawn with probability
+    ``P(i) = p_i^alpha / sum_k p_k^alpha`` (``alpha = 0`` is uniform replay). The memory keeps
+    ``p_i^alpha`` in a :class:`SumTree` -- in this class "priority" means that stored value --
+    so sampling and updating cost O(log N) per transition instead of O(N).
+
+    * :meth:`add` writes the ring buffer like :class:`ReplayMemory`; a new transition gets
+      the largest priority given so far (1.0 before any update), so that it is replayed at
+      least once before its TD error is known.
+    * :meth:`sample` is stratified: ``[0, total)`` is cut into ``batch_size`` equal segments
+      and one prefix sum is drawn uniformly in each, then looked up in the tree. The batch's
+      ``weights`` are the importance-sampling weights ``w_i = (N P(i))^-beta`` divided by the
+      batch's largest one (so they are at most 1, and exactly 1 for the least likely
+      transition drawn), which correct the bias of non-uniform replay: multiply each
+      transition's loss by its weight. ``beta`` grows linearly to 1 over ``beta_steps`` calls
+      of ``sample`` (full correction at the end of training); ``beta_steps=0`` keeps it fixed.
+    * :meth:`update_priorities` sets ``(|delta| + epsilon)^alpha`` for the sampled slots after
+      the learning step has computed their TD errors. (A slot overwritten by :meth:`add`
+      between ``sample`` and ``update_priorities`` gets the old transition's priority.)
+
+    Args:
+        capacity: the most transitions kept (an int >= 1); a ring buffer.
+        state_dim: the number of state features ``d`` (an int >= 1).
+        alpha: how strongly priorities skew sampling, a number >= 0 (0: uniform).
+        beta: the initial importance-sampling exponent, in [0, 1].
+        beta_steps: the number of ``sample`` calls over which beta rises linearly to 1, an
+            int >= 0 (0: beta stays constant).
+        epsilon: the small ``e`` > 0 added to ``|delta|``, so no transition becomes unreachable.
+        seed: an int, a ``numpy.random.Generator`` or None; all sampling draws from it.
+
+    Example:
+        >>> memory = PrioritizedMemory(capacity=4, state_dim=1, alpha=1.0, seed=0)
+        >>> for x in range(4):
+        ...     memory.add([x], action=0, reward=float(x), next_state=[x], terminated=False)
+        >>> memory.priorities.tolist()  # new transitions get the largest priority: 1.0 so far
+        [1.0, 1.0, 1.0, 1.0]
+        >>> memory.update_priorities([0, 1, 2, 3], td_errors=[0.0, 0.5, -0.5, 3.0])
+        >>> memory.priorities.round(3).tolist()  # (|delta| + epsilon)^alpha
+        [0.0, 0.5, 0.5, 3.0]
+        >>> batch = memory.sample(4)  # one draw in each quarter of the total 4.0
+        >>> batch.indices.tolist()  # slot 3 holds [1, 4): the last three quarters
+        [2, 3, 3, 3]
+        >>> batch.weights.astype(float).round(3).tolist()  # (0.5 / 3.0)^beta, beta = 0.4
+        [1.0, 0.488, 0.488, 0.488]
+        >>> memory.add([4.0], action=1, reward=4.0, next_state=[4.0], terminated=True)
+        >>> memory.priorities.round(3).tolist()  # slot 0 overwritten, with the max priority
+        [3.0, 0.5, 0.5, 3.0]
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        state_dim: int,
+        alpha: float = 0.6,
+        beta: float = 0.4,
+        beta_steps: int = 0,
+        epsilon: float = 1e-6,
+        seed: SeedLike = None,
+    ) -> None:
+        self.capacity = _check_positive_int(capacity, "capacity")
+        self.state_dim = _check_positive_int(state_dim, "state_dim")
+        self.alpha = _check_real(alpha, "alpha", 0.0)
+        self.initial_beta = _check_real(beta, "beta", 0.0, 1.0)
+        if (
+            isinstance(beta_steps, (bool, np.bool_))
+            or not isinstance(beta_steps, (int, np.integer))
+            or beta_steps < 0
+        ):
+            raise ValueError(f"beta_steps must be an int >= 0, got {beta_steps!r}")
+        self.beta_steps = int(beta_steps)
+        self.epsilon = _check_real(epsilon, "epsilon", 0.0, low_inclusive=False)
+        self._rng = as_generator(seed)
+        self._storage = _Storage(self.capacity, self.state_dim)
+        self._tree = SumTree(self.capacity)
+        self._next_slot = 0
+        self._size = 0
+        self._samples_drawn = 0  # calls of sample so far, for the beta schedule
+        self.max_priority = 1.0  # the largest priority given so far: a new transition's
+
+    def __len__(self) -> int:
+        return self._size
+
+    @property
+    def beta(self) -> float:
+        """The importance-sampling exponent the next :meth:`sample` uses (1.0 once annealed)."""
+        if self.beta_steps == 0:
+            return self.initial_beta
+        if self._samples_drawn >= self.beta_steps:
+            return 1.0
+        fraction = self._samples_drawn / self.beta_steps
+        return self.initial_beta + fraction * (1.0 - self.initial_beta)
+
+    @property
+    def priorities(self) -> np.ndarray:
+        """(len,) float64: the stored ``p_i^alpha`` of slots 0 .. len - 1 (a copy)."""
+        return self._tree.values[: self._size]
+
+    def add(self, state, action, reward, next_state, terminated) -> None:
+        """Store one transition with the largest priority so far (see :meth:`ReplayMemory.add`).
+
+        Raises:
+            ValueError: on a wrong shape, a non-finite value or a bad action.
+        """
+        transition = _check_transition(
+            state, action, reward, next_state, terminated, self.state_dim
+        )
+        slot = self._next_slot
+        self._storage.write(slot, *transition)
+        self._tree.update(slot, self.max_priority)  # also replaces an evicted one's priority
+        self._next_slot = (slot + 1) % self.capacity
+        self._size = min(self._size + 1, self.capacity)
+
+    def sample(self, batch_size: int, state=None) -> Batch:
+        """Draw ``batch_size`` transitions with probability ``P(i)``, one per segment.
+
+        Args:
+            batch_size: an int in [1, len(memory)].
+            state: ignored (priorities do not depend on the current state).
+
+        Returns:
+            A :class:`Batch` whose ``indices`` ((B,) int64) are the storage slots to pass to
+            :meth:`update_priorities`, and whose ``weights`` ((B,) float32, in (0, 1], the
+            largest exactly 1) are the normalised importance-sampling weights at this call's
+            :attr:`beta`.
+
+        Raises:
+            ValueError: if ``batch_size`` < 1 or larger than the memory holds.
+        """
+        batch_size = _check_sample_request(batch_size, self._size, at_most_stored=True)
+        total = self._tree.total
+        # Stratified: segment j is [j, j + 1) * total / B; one uniform prefix sum in each.
+        prefix_sums = (np.arange(batch_size) + self._rng.random(batch_size)) * (total / batch_size)
+        # The tree never returns an empty leaf while the total is positive; clamping to the
+        # stored slots is a second guard, against rounding in the prefix sums.
+        slots = np.minimum(self._tree._find(prefix_sums), self._size - 1)
+        beta = self.beta
+        self._samples_drawn += 1
+        # w_i / max_j w_j = (N P_i)^-beta / (N P_min)^-beta = (p_min / p_i)^beta: N and the
+        # total cancel, and nothing overflows however small the probabilities are.
+        priorities = self._tree.get(slots)
+        weights = (priorities.min() / priorities) ** beta
+        batch = self._storage.gather(slots)
+        return batch._replace(weights=weights.astype(np.float32))
+
+    def update_priorities(self, indices, td_errors) -> None:
+        """Set the priorities of ``indices`` to ``(|td_error| + epsilon)^alpha``.
+
+        Args:
+            indices: (B,) ints, storage slots in [0, len(memory)) -- a batch's ``indices``.
+                A slot repeated in ``indices`` keeps the last of its TD errors.
+            td_errors: (B,) finite floats, the TD errors ``delta`` of those transitions.
+
+        Raises:
+            ValueError: naming ``indices`` or ``td_errors`` on a wrong shape, a length
+                mismatch, a slot outside the stored ones, a non-finite TD error, or a
+                priority that overflows or underflows float64.
+        """
+        slots = np.asarray(indices)
+        if slots.ndim != 1 or not (slots.dtype.kind in "iu" or slots.size == 0):
+            raise ValueError(
+                f"indices must be a 1-D array of ints (storage slots), got {indices!r}"
+            )
+        if slots.size and (slots.min() < 0 or slots.max() >= self._size):
+            raise ValueError(
+                f"indices must be stored slots in [0, {self._size - 1}], got {slots}"
+            )
+        try:
+            errors = np.asarray(td_errors, dtype=np.float64)
+        except (TypeError, ValueError) as error:
+            raise ValueError("td_errors must be a 1-D array of finite numbers") from error
+        if errors.shape != slots.shape:
+            raise ValueError(
+                f"td_errors must have the shape of indices {slots.shape}, got {errors.shape}"
+            )
+        if not np.isfinite(errors).all():
+            raise ValueError(f"td_errors must be finite (no NaN or inf), got {errors}")
+        if slots.size == 0:
+            return
+        with np.errstate(over="ignore", under="ignore"):  # checked just below
+            priorities = (np.abs(errors) + self.epsilon) ** self.alpha
+        if not (np.isfinite(priorities).all() and (priorities > 0).all()):
+            raise ValueError(
+                f"td_errors give priorities (|delta| + {self.epsilon})^{self.alpha} that "
+                f"overflow or underflow float64: {errors}"
+            )
+        self._tree._update_many(slots.astype(np.int64), priorities)
+        self.max_priority = max(self.max_priority, float(priorities.max()))

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -31,7 +32,25 @@ from .exploration import EpsilonGreedy, ModifiedEpsilonGreedy
 from .memory import ClusterMemory, QuantileMemory, ReplayMemory
 from .seeding import as_generator, child_seed
 
-__all__ = ["TrainResult", "EpisodeLog", "train", "build_memory", "build_exploration"]
+__all__ = ["TrainResult", "Transitions", "EpisodeLog", "train", "build_memory", "build_exploration"]
+
+
+class Transitions(NamedTuple):
+    """Every transition of a run, in time order (``N`` steps, ``d`` state features).
+
+    Attributes:
+        states: (N, d) float32, s — the states the agent acted in.
+        actions: (N,) int64, a.
+        rewards: (N,) float32, r.
+        next_states: (N, d) float32, s'.
+        terminated: (N,) bool, True where s' ended the episode (not for a time-limit cut).
+    """
+
+    states: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    next_states: np.ndarray
+    terminated: np.ndarray
 
 
 @dataclass
@@ -52,8 +71,8 @@ class TrainResult:
             ``score_below_epsilon``; ``-1`` if scoring never began).
         agent: the trained agent (its network can be evaluated or shown playing).
         memory: the replay memory at the end of the run.
-        visited_states: ``(steps, 4)`` float32 of every state the agent acted in, if
-            ``record_states=True`` was passed, else ``None``.
+        transitions: every transition of the run (:class:`Transitions`), if
+            ``record_transitions=True`` was passed, else ``None``.
     """
 
     config: DQNConfig
@@ -66,7 +85,12 @@ class TrainResult:
     scoring_started: int
     agent: DQNAgent = field(repr=False)
     memory: object = field(repr=False)
-    visited_states: np.ndarray | None = field(default=None, repr=False)
+    transitions: Transitions | None = field(default=None, repr=False)
+
+    @property
+    def visited_states(self) -> np.ndarray | None:
+        """``(steps, d)`` float32: every state the agent acted in (None if not recorded)."""
+        return None if self.transitions is None else self.transitions.states
 
 
 def build_memory(config: DQNConfig, state_dim: int, rng: np.random.Generator):
@@ -104,14 +128,18 @@ def build_exploration(config: DQNConfig) -> EpsilonGreedy:
 
 
 def train(
-    config: DQNConfig, progress: bool = True, record_states: bool = False, threads: int | None = 1
+    config: DQNConfig,
+    progress: bool = True,
+    record_transitions: bool = False,
+    threads: int | None = 1,
 ) -> TrainResult:
     """Train one DQN agent on the paper's CartPole.
 
     Args:
         config: the run (``PAPER_CONFIGS[name]`` or a ``dataclasses.replace`` of one).
         progress: show a ``tqdm.auto`` progress bar over episodes.
-        record_states: keep every visited state (for lesson 03's memory inspection).
+        record_transitions: keep every transition (lesson 03 compares the memory with all
+            visited states; lessons 06-07 replay a run into cluster memories).
         threads: torch threads during the run (1 is fastest for this small network; the
             previous setting is restored afterwards; None leaves it alone).
 
@@ -128,7 +156,7 @@ def train(
     if not isinstance(config, DQNConfig):
         raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
     with torch_threads(threads):
-        return _train(config, progress, record_states)
+        return _train(config, progress, record_transitions)
 
 
 class EpisodeLog:
@@ -171,7 +199,7 @@ class EpisodeLog:
     def finished(self) -> bool:
         return self.scored >= self.config.episodes
 
-    def result(self, steps: int, seconds: float, agent, memory, visited=None) -> TrainResult:
+    def result(self, steps: int, seconds: float, agent, memory, transitions=None) -> TrainResult:
         return TrainResult(
             config=self.config,
             scores=np.asarray(self.scores, dtype=np.int64),
@@ -183,11 +211,11 @@ class EpisodeLog:
             scoring_started=self.scoring_started,
             agent=agent,
             memory=memory,
-            visited_states=visited,
+            transitions=transitions,
         )
 
 
-def _train(config: DQNConfig, progress: bool, record_states: bool) -> TrainResult:
+def _train(config: DQNConfig, progress: bool, record_transitions: bool) -> TrainResult:
     rng = as_generator(config.seed)
     env = make_cartpole(config.max_episode_steps, config.final_reward)
     state_dim = env.observation_space.shape[0]
@@ -198,7 +226,7 @@ def _train(config: DQNConfig, progress: bool, record_states: bool) -> TrainResul
     max_steps = config.max_steps if config.max_steps is not None else np.inf
 
     log = EpisodeLog(config)
-    visited: list[np.ndarray] = []
+    recorded: list[tuple] = []
     total_steps = 0
     start_time = time.perf_counter()
     bar = tqdm(total=config.episodes, desc=config.name, disable=not progress, unit="episode")
@@ -214,10 +242,10 @@ def _train(config: DQNConfig, progress: bool, record_states: bool) -> TrainResul
             if learning:
                 epsilon = exploration.step(steps_in_episode)
             action = agent.act(state, epsilon)
-            if record_states:
-                visited.append(state)
             # 2. step the environment
             next_state, reward, terminated, truncated, _ = env.step(action)
+            if record_transitions:
+                recorded.append((state, action, reward, next_state, terminated))
             # 3. store: only a real termination stops the bootstrap, never the time limit
             memory.add(state, action, reward, next_state, terminated)
             total_steps += 1
@@ -240,5 +268,17 @@ def _train(config: DQNConfig, progress: bool, record_states: bool) -> TrainResul
             bar.set_postfix(avg100=f"{np.mean(log.scores[-100:]):.0f}", eps=f"{epsilon:.3f}")
     bar.close()
     env.close()
-    states = np.asarray(visited, dtype=np.float32).reshape(-1, state_dim) if record_states else None
-    return log.result(total_steps, time.perf_counter() - start_time, agent, memory, states)
+    transitions = _stack_transitions(recorded, state_dim) if record_transitions else None
+    return log.result(total_steps, time.perf_counter() - start_time, agent, memory, transitions)
+
+
+def _stack_transitions(recorded: list[tuple], state_dim: int) -> Transitions:
+    columns = zip(*recorded, strict=True) if recorded else ([],) * 5
+    states, actions, rewards, next_states, terminated = columns
+    return Transitions(
+        states=np.asarray(states, dtype=np.float32).reshape(-1, state_dim),
+        actions=np.asarray(actions, dtype=np.int64),
+        rewards=np.asarray(rewards, dtype=np.float32),
+        next_states=np.asarray(next_states, dtype=np.float32).reshape(-1, state_dim),
+        terminated=np.asarray(terminated, dtype=bool),
+    )

@@ -12,8 +12,10 @@ from hypothesis import strategies as st
 from dqn_lessons.memory import (
     Batch,
     ClusterMemory,
+    PrioritizedMemory,
     QuantileMemory,
     ReplayMemory,
+    SumTree,
     largest_remainder_shares,
     normalised_weights,
     reciprocal_weights,
@@ -41,7 +43,12 @@ FACTORIES = {
     "cluster_state_distance": lambda capacity, seed: ClusterMemory(
         capacity, STATE_DIM, n_clusters=min(3, capacity), distance_on="state", seed=seed
     ),
+    "prioritized": lambda capacity, seed: PrioritizedMemory(
+        capacity, STATE_DIM, beta_steps=5, seed=seed
+    ),
 }
+# Ring buffers that refuse a batch larger than they hold.
+AT_MOST_STORED = {"replay", "prioritized"}
 ALL = pytest.mark.parametrize("kind", list(FACTORIES))
 CURRENT_STATE = np.zeros(STATE_DIM, dtype=np.float32)
 
@@ -76,7 +83,10 @@ def test_batch_has_documented_shapes_and_dtypes(kind):
     assert batch.rewards.shape == (16,) and batch.rewards.dtype == np.float32
     assert batch.terminated.shape == (16,) and batch.terminated.dtype == np.float32
     assert batch.indices.shape == (16,) and batch.indices.dtype == np.int64
-    assert batch.weights is None
+    if kind == "prioritized":
+        assert batch.weights.shape == (16,) and batch.weights.dtype == np.float32
+    else:
+        assert batch.weights is None
     assert set(np.unique(batch.terminated)) <= {0.0, 1.0}
 
 
@@ -182,6 +192,9 @@ def test_huge_but_finite_states_and_numpy_types_are_accepted(kind):
         (lambda: ClusterMemory(10, 4, 2, weighting="inverse"), "weighting"),
         (lambda: ClusterMemory(10, 4, 2, distance_on="action"), "distance_on"),
         (lambda: ReplayMemory(10, 4, seed=-1), "seed"),
+        (lambda: PrioritizedMemory(0, 4), "capacity"),
+        (lambda: PrioritizedMemory(10, 4.0), "state_dim"),
+        (lambda: PrioritizedMemory(10, 4, seed="x"), "seed"),
     ],
 )
 def test_bad_constructor_arguments_raise(build, name):
@@ -203,7 +216,7 @@ def test_batches_hold_only_live_transitions_and_have_the_exact_size(
     memory = FACTORIES[kind](capacity, seed)
     fill(memory, n_added, seed=seed)
     assert 1 <= len(memory) <= memory.capacity <= capacity
-    if kind == "replay":
+    if kind in AT_MOST_STORED:
         batch_size = min(batch_size, len(memory))
     batch = draw(memory, batch_size)
     assert len(batch.rewards) == batch_size
@@ -590,3 +603,315 @@ def test_largest_remainder_shares_sum_exactly_and_stay_within_one(weights, total
 def test_largest_remainder_shares_bad_input(weights, total, name):
     with pytest.raises(ValueError, match=name):
         largest_remainder_shares(weights, total)
+
+
+# ----------------------------------------------------------------------------------------------
+# SumTree and PrioritizedMemory
+# ----------------------------------------------------------------------------------------------
+
+
+def assert_sums_are_consistent(tree: SumTree) -> None:
+    """Every internal node is exactly the sum of its two children; unused leaves are 0."""
+    nodes = tree._nodes
+    internal = np.arange(1, tree.leaves)
+    np.testing.assert_array_equal(nodes[internal], nodes[2 * internal] + nodes[2 * internal + 1])
+    assert (nodes[tree.leaves + tree.capacity :] == 0).all()
+
+
+@FEW
+@given(
+    capacity=st.integers(1, 40),
+    operations=st.lists(  # each: one update, or an update_many of 1-6 writes (duplicates too)
+        st.lists(st.tuples(st.integers(0, 10**6), st.floats(0.0, 1e3)), min_size=1, max_size=6),
+        max_size=25,
+    ),
+)
+def test_sum_tree_total_is_the_sum_of_its_values(capacity, operations):
+    tree = SumTree(capacity)
+    expected = np.zeros(capacity)
+    for writes in operations:
+        indices = [index % capacity for index, _ in writes]
+        values = [value for _, value in writes]
+        if len(writes) == 1:
+            tree.update(indices[0], values[0])
+        else:
+            tree.update_many(indices, values)
+        for index, value in zip(indices, values, strict=True):  # in order: last write wins
+            expected[index] = value
+        np.testing.assert_array_equal(tree.values, expected)
+        assert np.isclose(tree.total, expected.sum(), rtol=1e-12, atol=0)
+        assert_sums_are_consistent(tree)
+    assert tree.leaves >= capacity and tree.leaves & (tree.leaves - 1) == 0  # a power of two
+
+
+@FEW
+@given(
+    values=st.lists(st.integers(0, 20), min_size=1, max_size=50).filter(lambda v: sum(v) > 0),
+    fractions=st.lists(st.floats(0.0, 1.0, exclude_max=True), min_size=1, max_size=64),
+)
+def test_sum_tree_find_matches_searchsorted_on_the_cumulative_sum(values, fractions):
+    # Integer values: every partial sum is exact, so the two methods must agree exactly,
+    # including prefix sums that fall exactly on a boundary and zero values (empty ranges).
+    tree = SumTree(len(values))
+    tree.update_many(np.arange(len(values)), np.asarray(values, dtype=np.float64))
+    cumulative = np.cumsum(values)
+    boundaries = cumulative[cumulative < tree.total]  # (the total itself is past every range)
+    prefix_sums = np.concatenate([np.asarray(fractions) * tree.total, boundaries])
+    found = tree.find(prefix_sums)
+    assert found.dtype == np.int64
+    np.testing.assert_array_equal(found, np.searchsorted(cumulative, prefix_sums, side="right"))
+    assert (np.asarray(values)[found] > 0).all()
+
+
+def test_sum_tree_update_many_with_duplicate_indices_keeps_the_last_write():
+    tree = SumTree(6)  # 8 leaves, 2 unused
+    tree.update_many([2, 2, 5, 2, 0], [1.0, 2.0, 3.0, 4.0, 0.5])
+    assert tree.values.tolist() == [0.5, 0.0, 4.0, 0.0, 0.0, 3.0]
+    assert tree.total == 7.5
+    assert_sums_are_consistent(tree)
+    tree.update_many(np.array([5, 5]), np.array([0.0, 1.0]))
+    assert tree.values.tolist() == [0.5, 0.0, 4.0, 0.0, 0.0, 1.0] and tree.total == 5.5
+    assert_sums_are_consistent(tree)
+
+
+def test_sum_tree_rounding_never_lands_on_an_empty_leaf():
+    tree = SumTree(5)  # leaves 5 .. 7 exist in the array but hold 0
+    tree.update_many([0, 1, 2], [0.1, 0.2, 0.3])  # inexact floats
+    top = [np.nextafter(tree.total, 0.0), tree.total, tree.total * (1 + 1e-12), 10.0]
+    assert tree.find(top).tolist() == [2, 2, 2, 2]
+    tree.update(2, 0.0)  # a zero between, not only after, the non-zero values
+    tree.update(3, 0.0)
+    tree.update(4, 1.0)
+    assert tree.find([0.35, 0.25]).tolist() == [4, 1]  # the zero leaves 2, 3 are skipped
+
+
+def test_sum_tree_single_leaf():
+    tree = SumTree(1)
+    tree.update(0, 2.0)
+    assert tree.total == 2.0 and tree.find([0.0, 1.9]).tolist() == [0, 0]
+
+
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda t: t.update(4, 1.0), "index"),
+        (lambda t: t.update(-1, 1.0), "index"),
+        (lambda t: t.update(0, -1.0), "value"),
+        (lambda t: t.update(0, np.nan), "value"),
+        (lambda t: t.update_many([0, 4], [1.0, 1.0]), "indices"),
+        (lambda t: t.update_many([0.0], [1.0]), "indices"),
+        (lambda t: t.update_many([0, 1], [1.0]), "values"),
+        (lambda t: t.update_many([0], [np.inf]), "values"),
+        (lambda t: t.find([-0.5]), "prefix_sums"),
+        (lambda t: t.find([[0.5]]), "prefix_sums"),
+        (lambda t: t.find([np.nan]), "prefix_sums"),
+    ],
+)
+def test_sum_tree_bad_input_raises(call, name):
+    with pytest.raises(ValueError, match=name):
+        call(SumTree(4))
+
+
+def prioritized(capacity=10, n=None, **kwargs) -> PrioritizedMemory:
+    memory = PrioritizedMemory(capacity, STATE_DIM, **kwargs)
+    fill(memory, capacity if n is None else n)
+    return memory
+
+
+def test_prioritized_sampling_frequencies_follow_the_priorities():
+    alpha = 0.6
+    memory = prioritized(10, alpha=alpha, seed=3)
+    td_errors = np.array([0.0, 0.1, 0.5, 1.0, 2.0, 4.0, 0.2, 3.0, 0.05, 1.5])
+    memory.update_priorities(np.arange(10), td_errors)
+    p = (np.abs(td_errors) + memory.epsilon) ** alpha
+    expected = p / p.sum()
+    draws, batch_size = 4000, 10
+    counts = np.zeros(10)
+    for _ in range(draws):
+        counts += np.bincount(memory.sample(batch_size).indices, minlength=10)
+    n = draws * batch_size
+    np.testing.assert_allclose(counts / n, expected, atol=0.005)
+    # Pearson's chi-square over 10 cells (9 degrees of freedom): 27.9 is its 0.1% quantile.
+    # (Stratified draws vary less than independent ones, so this is a lenient bound.)
+    chi_square = ((counts - n * expected) ** 2 / (n * expected)).sum()
+    assert chi_square < 27.9
+
+
+def test_prioritized_stratified_batches_take_one_draw_per_segment():
+    memory = prioritized(16, seed=0)  # all priorities 1: segment j is exactly slot j
+    for _ in range(5):
+        assert memory.sample(16).indices.tolist() == list(range(16))
+    memory.update_priorities([15], [1e6])  # slot 15 now holds almost all of [0, total)
+    assert (memory.sample(16).indices[1:] == 15).all()
+
+
+def test_prioritized_weights_are_the_normalised_importance_sampling_weights():
+    memory = prioritized(20, alpha=0.7, beta=0.5, seed=1)
+    memory.update_priorities(np.arange(20), np.linspace(-3, 3, 20))
+    probabilities = memory.priorities / memory.priorities.sum()
+    for _ in range(20):
+        batch = memory.sample(8)
+        assert batch.weights.dtype == np.float32 and batch.weights.shape == (8,)
+        assert (batch.weights > 0).all() and (batch.weights <= 1).all()
+        assert batch.weights.max() == 1.0
+        raw = (len(memory) * probabilities[batch.indices]) ** -0.5
+        np.testing.assert_allclose(batch.weights, raw / raw.max(), rtol=1e-6)
+
+
+def test_prioritized_equal_priorities_give_equal_weights():
+    memory = prioritized(30, n=50, seed=2)
+    assert memory.sample(30).weights.tolist() == [1.0] * 30
+    memory.update_priorities(np.arange(30), np.full(30, -0.7))  # equal again (|delta|)
+    assert memory.sample(12).weights.tolist() == [1.0] * 12
+
+
+def test_prioritized_beta_anneals_linearly_to_one():
+    memory = prioritized(10, alpha=1.0, beta=0.4, beta_steps=4, seed=0)
+    memory.update_priorities(np.arange(10), np.arange(10.0))
+    betas = []
+    for _ in range(6):
+        betas.append(memory.beta)
+        batch = memory.sample(5)
+        ratio = memory.priorities[batch.indices].min() / memory.priorities[batch.indices]
+        np.testing.assert_allclose(batch.weights, ratio ** betas[-1], rtol=1e-6)
+    np.testing.assert_allclose(betas, [0.4, 0.55, 0.7, 0.85, 1.0, 1.0])
+    assert memory.beta == 1.0
+    constant = prioritized(10, beta=0.3, seed=0)  # beta_steps=0: constant
+    for _ in range(3):
+        constant.sample(4)
+    assert constant.beta == 0.3
+
+
+def test_prioritized_new_transitions_get_the_max_priority():
+    memory = PrioritizedMemory(10, STATE_DIM, alpha=0.5, seed=0)
+    fill(memory, 3)
+    assert memory.max_priority == 1.0 and memory.priorities.tolist() == [1.0] * 3
+    memory.update_priorities([0, 1], [8.0, 0.0])
+    high = (8.0 + memory.epsilon) ** 0.5
+    assert memory.max_priority == high
+    fill(memory, 1, start_id=3)
+    assert memory.priorities[3] == high
+    memory.update_priorities([0, 3], [0.0, 0.0])  # the largest *given so far* is kept
+    fill(memory, 1, start_id=4)
+    assert memory.priorities[4] == high
+
+
+def test_prioritized_priorities_after_update():
+    alpha, epsilon = 0.6, 1e-3
+    memory = prioritized(8, alpha=alpha, epsilon=epsilon, seed=0)
+    td_errors = np.array([-2.0, 0.0, 0.5, 3.0])
+    memory.update_priorities(np.array([6, 1, 2, 4]), td_errors)
+    expected = np.ones(8)
+    expected[[6, 1, 2, 4]] = (np.abs(td_errors) + epsilon) ** alpha
+    np.testing.assert_allclose(memory.priorities, expected, rtol=1e-12)
+    assert np.isclose(memory._tree.total, expected.sum())
+    memory.update_priorities([], [])  # nothing to do
+    memory.update_priorities([5, 5], [1.0, 2.0])  # a repeated slot keeps its last error
+    assert np.isclose(memory.priorities[5], (2.0 + epsilon) ** alpha)
+
+
+def test_prioritized_alpha_zero_is_uniform():
+    memory = prioritized(6, alpha=0.0, seed=0)
+    memory.update_priorities(np.arange(6), [0.0, 1.0, 10.0, 100.0, 0.1, 5.0])
+    assert memory.priorities.tolist() == [1.0] * 6
+
+
+def test_prioritized_eviction_overwrites_the_priority():
+    memory = prioritized(3, alpha=1.0, seed=0)
+    memory.update_priorities([0, 1, 2], [4.0, 0.0, 0.0])  # slot 0 high, the others low
+    memory.update_priorities([0], [0.0])
+    fill(memory, 2, start_id=3)  # ids 3 and 4 overwrite slots 0 and 1 with the max priority
+    max_priority = 4.0 + memory.epsilon
+    np.testing.assert_allclose(memory.priorities, [max_priority, max_priority, memory.epsilon])
+    assert len(memory) == 3
+    assert memory._storage.rewards.tolist() == [3.0, 4.0, 2.0]
+    assert set(memory.sample(3).rewards.astype(int)) <= {2, 3, 4}
+
+
+def test_prioritized_same_seed_gives_same_batches_and_weights():
+    runs = []
+    for _ in range(2):
+        memory = prioritized(50, n=80, beta_steps=3, seed=11)
+        batches = []
+        for step in range(4):
+            batch = memory.sample(16)
+            memory.update_priorities(batch.indices, np.sin(batch.rewards + step))
+            batches.append(batch)
+        runs.append(batches)
+    for first, second in zip(*runs, strict=True):
+        for a, b in zip(first, second, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+@FEW
+@given(
+    capacity=st.integers(1, 30),
+    n_added=st.integers(1, 80),
+    errors=st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=30),
+    seed=st.integers(0, 1000),
+)
+def test_prioritized_batches_hold_only_stored_slots_after_updates(capacity, n_added, errors, seed):
+    memory = PrioritizedMemory(capacity, STATE_DIM, alpha=1.0, seed=seed)
+    fill(memory, n_added, seed=seed)
+    slots = np.arange(len(errors)) % len(memory)
+    memory.update_priorities(slots, errors)
+    assert_sums_are_consistent(memory._tree)
+    batch = memory.sample(len(memory))
+    assert (batch.indices < len(memory)).all() and (batch.indices >= 0).all()
+    ids = batch.rewards.astype(int)
+    assert ((ids >= n_added - len(memory)) & (ids < n_added)).all()
+    assert np.isfinite(batch.weights).all() and batch.weights.max() == 1.0
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(alpha=-0.1), "alpha"),
+        (dict(alpha=np.inf), "alpha"),
+        (dict(alpha="0.6"), "alpha"),
+        (dict(beta=-0.1), "beta"),
+        (dict(beta=1.5), "beta"),
+        (dict(beta=True), "beta"),
+        (dict(epsilon=0.0), "epsilon"),
+        (dict(epsilon=-1e-6), "epsilon"),
+        (dict(epsilon=np.nan), "epsilon"),
+        (dict(beta_steps=-1), "beta_steps"),
+        (dict(beta_steps=10.0), "beta_steps"),
+    ],
+)
+def test_prioritized_bad_constructor_arguments_raise(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        PrioritizedMemory(10, STATE_DIM, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "indices, td_errors, name",
+    [
+        ([0, 12], [1.0, 1.0], "indices"),  # slots 12 .. 19 are not filled yet
+        ([0, 20], [1.0, 1.0], "indices"),  # beyond the capacity
+        ([-1], [1.0], "indices"),
+        ([0.0, 1.0], [1.0, 1.0], "indices"),
+        ([[0, 1]], [[1.0, 1.0]], "indices"),
+        ([True, False], [1.0, 1.0], "indices"),
+        ([0, 1], [1.0], "td_errors"),
+        ([0, 1], [[1.0, 1.0]], "td_errors"),
+        ([0, 1], [1.0, np.nan], "td_errors"),
+        ([0, 1], [np.inf, 1.0], "td_errors"),
+        ([0, 1], ["a", "b"], "td_errors"),
+        ([0], [1e300], "td_errors"),  # (1e300)^4 overflows float64
+    ],
+)
+def test_prioritized_bad_update_raises(indices, td_errors, name):
+    memory = PrioritizedMemory(20, STATE_DIM, alpha=4.0, seed=0)
+    fill(memory, 12)
+    before = memory.priorities
+    with pytest.raises(ValueError, match=name):
+        memory.update_priorities(indices, td_errors)
+    np.testing.assert_array_equal(memory.priorities, before)  # nothing half-written
+
+
+def test_prioritized_batch_larger_than_memory_raises():
+    memory = prioritized(100, n=10, seed=0)
+    with pytest.raises(ValueError, match=r"batch_size .*larger than the memory holds"):
+        memory.sample(11)
+    assert len(memory.sample(10).rewards) == 10

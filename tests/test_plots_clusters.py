@@ -27,7 +27,6 @@ from dqn_lessons.plots.clusters import (
     plot_clusters,
     plot_weight_heatmaps,
     transitions_from_run,
-    transitions_from_states,
     weight_heatmap,
     weighting_view,
 )
@@ -42,31 +41,29 @@ def _close_figures():
     plt.close("all")
 
 
-def _rollout(episodes: int = 20, limit: int = 60, seed: int = 0):
-    """Random-action CartPole episodes with the true actions, next states and terminations."""
+def _rollout(episodes: int = 150, limit: int = 60, seed: int = 0) -> Transitions:
+    """Random-action CartPole episodes, as a stream of transitions."""
     env = make_cartpole(max_episode_steps=limit)
     rng = np.random.default_rng(seed)
-    states, actions, next_states, terminated, scores = [], [], [], [], []
+    rows = []
     for episode in range(episodes):
         state, _ = env.reset(seed=seed + episode)
-        length, done = 0, False
+        done = False
         while not done:
             action = int(rng.integers(2))
-            next_state, _, term, trunc, _ = env.step(action)
-            states.append(state)
-            actions.append(action)
-            next_states.append(next_state)
-            terminated.append(term)
-            state, length, done = next_state, length + 1, term or trunc
-        scores.append(length)
-    return (np.array(states), np.array(actions), np.array(next_states), np.array(terminated),
-            np.array(scores))
+            next_state, reward, term, trunc, _ = env.step(action)
+            rows.append((state, action, reward, next_state, term))
+            state, done = next_state, term or trunc
+    states, actions, rewards, next_states, terminated = zip(*rows, strict=True)
+    return Transitions(
+        np.array(states, np.float32), np.array(actions, np.int64), np.array(rewards, np.float32),
+        np.array(next_states, np.float32), np.array(terminated, bool),
+    )
 
 
 @pytest.fixture(scope="module")
 def stream() -> Transitions:
-    states, _, _, _, scores = _rollout(episodes=150, limit=60)
-    return transitions_from_states(states, scores, max_episode_steps=60)
+    return _rollout()
 
 
 @pytest.fixture(scope="module")
@@ -74,48 +71,30 @@ def memory8(stream) -> ClusterMemory:
     return fill_cluster_memory(stream, n_clusters=8, capacity=400).memory
 
 
-# --- rebuilding transitions -------------------------------------------------------------------
+# --- recorded transitions ---------------------------------------------------------------------
 
 
-def test_transitions_from_states_recovers_actions_and_terminations():
-    states, actions, next_states, terminated, scores = _rollout()
-    rebuilt = transitions_from_states(states, scores, max_episode_steps=60)
-    last = np.cumsum(scores) - 1
-    inner = np.setdiff1d(np.arange(len(actions)), last)
-    np.testing.assert_array_equal(rebuilt.actions[inner], actions[inner])
-    np.testing.assert_array_equal(rebuilt.next_states[inner], next_states[inner])
-    np.testing.assert_array_equal(rebuilt.terminated, terminated)
-    # the last step's position and angle do not depend on the (unknown) action
-    np.testing.assert_allclose(rebuilt.next_states[last][:, [0, 2]],
-                               next_states[last][:, [0, 2]], atol=1e-6)
-    assert (rebuilt.rewards[terminated] == 0).all() and (rebuilt.rewards[~terminated] == 1).all()
+def test_transitions_from_run_returns_the_recorded_stream():
+    from dataclasses import replace
+
+    from dqn_lessons.config import PAPER_CONFIGS
+    from dqn_lessons.train import train
+
+    result = train(replace(PAPER_CONFIGS["cl1"], episodes=3), progress=False,
+                   record_transitions=True)
+    stream = transitions_from_run(result)
+    assert len(stream.actions) == result.steps
+    np.testing.assert_array_equal(stream.next_states[:-1][~stream.terminated[:-1]],
+                                  stream.states[1:][~stream.terminated[:-1]])
+    assert stream.terminated.sum() == 3
 
 
-def test_transitions_from_states_keeps_an_uncounted_last_episode_unterminated():
-    states, _, _, _, scores = _rollout(episodes=3)
-    rebuilt = transitions_from_states(states, scores[:2], max_episode_steps=60)
-    assert len(rebuilt.actions) == len(states)
-    assert not rebuilt.terminated[scores[:2].sum():].any()
-
-
-def test_transitions_from_run_needs_recorded_states():
+def test_transitions_from_run_needs_recorded_transitions():
     class Result:
-        visited_states = None
+        transitions = None
 
-    with pytest.raises(ValueError, match="record_states"):
+    with pytest.raises(ValueError, match="record_transitions"):
         transitions_from_run(Result())
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "name"),
-    [({"visited_states": np.zeros((5, 3))}, "visited_states"),
-     ({"scores": [10]}, "scores"),
-     ({"visited_states": np.full((5, 4), np.nan)}, "visited_states")],
-)
-def test_transitions_from_states_rejects_bad_input(kwargs, name):
-    arguments = {"visited_states": np.zeros((5, 4)), "scores": [5]} | kwargs
-    with pytest.raises(ValueError, match=name):
-        transitions_from_states(**arguments)
 
 
 # --- filling and labels -----------------------------------------------------------------------

@@ -48,10 +48,19 @@ def test_epsilon_is_one_until_learning_starts():
     assert np.cumsum(result.scores)[result.learning_started - 1] < TINY["learning_starts"] + 1
 
 
-def test_record_states():
-    result = train(replace(PAPER_CONFIGS["cl1"], episodes=3), progress=False, record_states=True)
-    assert result.visited_states.shape == (result.steps, 4)
-    assert train(replace(PAPER_CONFIGS["cl1"], episodes=1), False).visited_states is None
+def test_record_transitions():
+    config = replace(PAPER_CONFIGS["cl1"], episodes=3, final_reward=-1.0)
+    result = train(config, progress=False, record_transitions=True)
+    t = result.transitions
+    assert result.visited_states.shape == t.next_states.shape == (result.steps, 4)
+    assert t.actions.shape == t.rewards.shape == t.terminated.shape == (result.steps,)
+    ends = np.cumsum(result.scores) - 1
+    assert t.terminated[ends].all() and t.terminated.sum() == 3
+    assert (t.rewards[ends] == -1.0).all() and (np.delete(t.rewards, ends) == 1.0).all()
+    # within an episode, s' is the next s
+    inner = np.setdiff1d(np.arange(result.steps - 1), ends)
+    np.testing.assert_array_equal(t.next_states[inner], t.states[inner + 1])
+    assert train(replace(PAPER_CONFIGS["cl1"], episodes=1), False).transitions is None
 
 
 def test_builders_follow_the_config():

@@ -1,8 +1,7 @@
 """Figures of lessons 06-07: the cluster memory (paper §III-E, Fig. 4) and its weighted sampling.
 
-A training run records the states the agent acted in (``train(..., record_states=True)``);
-:func:`transitions_from_run` turns them back into full transitions ``(s, a, r, s', done)``, and
-:func:`fill_cluster_memory` replays those into a fresh :class:`~dqn_lessons.memory.ClusterMemory`
+A training run records its transitions ``(s, a, r, s', done)``
+(``train(..., record_transitions=True)``), and :func:`fill_cluster_memory` replays them into a fresh :class:`~dqn_lessons.memory.ClusterMemory`
 (a few thousand transitions take well under a second), recording the cluster sizes as it goes.
 The figures then show what is stored, which cluster holds what, how the weights of §III-F
 depend on the agent's current state, and how a batch is shared between the clusters.
@@ -34,7 +33,6 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from dqn_lessons.envs import make_cartpole
 from dqn_lessons.memory import (
     ClusterMemory,
     largest_remainder_shares,
@@ -42,6 +40,7 @@ from dqn_lessons.memory import (
     reciprocal_weights,
 )
 from dqn_lessons.plots.training import CARTPOLE_FEATURES, memory_states
+from dqn_lessons.train import Transitions
 
 __all__ = [
     "WEIGHTINGS",
@@ -60,7 +59,6 @@ __all__ = [
     "plot_clusters",
     "plot_weight_heatmaps",
     "transitions_from_run",
-    "transitions_from_states",
     "weight_heatmap",
     "weighting_view",
 ]
@@ -69,24 +67,6 @@ WEIGHTINGS = ("uniform", "normalised", "reciprocal")
 """How a cluster memory shares a batch between its clusters (§III-E, §III-F)."""
 
 _ROUNDINGS = ("largest_remainder", "floor")
-
-
-class Transitions(NamedTuple):
-    """A stream of ``N`` transitions in time order (``d`` state features).
-
-    Attributes:
-        states: (N, d) float32, s.
-        actions: (N,) int64, a.
-        rewards: (N,) float32, r.
-        next_states: (N, d) float32, s'.
-        terminated: (N,) bool, True where s' ended the episode (not for a time-limit cut).
-    """
-
-    states: np.ndarray
-    actions: np.ndarray
-    rewards: np.ndarray
-    next_states: np.ndarray
-    terminated: np.ndarray
 
 
 class ClusterFill(NamedTuple):
@@ -202,137 +182,16 @@ def _opened(memory: ClusterMemory) -> int:
 # ----------------------------------------------------------------------------------------------
 
 
-def _cartpole_physics():
-    """CartPole's constants, read from gymnasium's environment (not copied by hand)."""
-    env = make_cartpole().unwrapped
-    constants = {
-        name: float(getattr(env, name))
-        for name in (
-            "gravity", "masspole", "total_mass", "length", "polemass_length", "force_mag", "tau",
-            "x_threshold", "theta_threshold_radians",
-        )
-    }
-    if getattr(env, "kinematics_integrator", "euler") != "euler":  # pragma: no cover
-        raise ValueError("transitions_from_states assumes CartPole's default 'euler' integrator")
-    return constants
-
-
-def _cartpole_next(states: np.ndarray, actions: np.ndarray, c: dict) -> np.ndarray:
-    """CartPole's Euler step for many states at once: (N, 4) float64 next states."""
-    x, x_dot, theta, theta_dot = states.T
-    force = np.where(actions == 1, c["force_mag"], -c["force_mag"])
-    cos, sin = np.cos(theta), np.sin(theta)
-    temp = (force + c["polemass_length"] * theta_dot**2 * sin) / c["total_mass"]
-    theta_acc = (c["gravity"] * sin - cos * temp) / (
-        c["length"] * (4.0 / 3.0 - c["masspole"] * cos**2 / c["total_mass"])
-    )
-    x_acc = temp - c["polemass_length"] * theta_acc * cos / c["total_mass"]
-    tau = c["tau"]
-    return np.stack(
-        [x + tau * x_dot, x_dot + tau * x_acc, theta + tau * theta_dot, theta_dot + tau * theta_acc],
-        axis=1,
-    )
-
-
-def transitions_from_states(
-    visited_states,
-    scores,
-    max_episode_steps: int = 4000,
-    final_reward: float = 0.0,
-    seed=0,
-) -> Transitions:
-    """Rebuild the transitions of a CartPole run from the states it acted in.
-
-    ``train(..., record_states=True)`` keeps every state ``s_t`` the agent acted in, and the
-    scores are the episode lengths, so the episodes can be cut apart. Within an episode
-    ``s' = s_{t+1}``, and the action is recovered exactly from CartPole's deterministic physics:
-    the two pushes (±10 N) give velocities in ``s'`` that differ by far more than float32
-    rounding, so the candidate closer to the recorded ``s'`` is the action taken.
-
-    The *last* step of each episode has no recorded ``s'``. With CartPole's Euler step the
-    position and angle of ``s'`` do not depend on the action, so whether the step terminated is
-    known; its action is not, and is drawn at random from ``seed`` (then ``s'`` is computed with
-    the physics). Rewards are 1 per step and ``final_reward`` on a terminating step. A final
-    episode cut short by the run's step budget is kept, not terminated.
-
-    Args:
-        visited_states: (steps, 4) the ``TrainResult.visited_states`` of a CartPole run.
-        scores: (episodes,) the run's episode lengths (``TrainResult.scores``).
-        max_episode_steps: the run's episode time limit (reaching it is not a termination).
-        final_reward: the reward of a terminating step.
-        seed: seed of the drawn last actions.
-
-    Returns:
-        :class:`Transitions` of length ``steps``, in time order.
+def transitions_from_run(result) -> Transitions:
+    """The transitions a run recorded (``train(..., record_transitions=True)``).
 
     Raises:
-        ValueError: if the states are not a non-empty finite (steps, 4) array, or the scores
-            do not fit in it.
+        ValueError: if the run did not record them.
     """
-    states = np.asarray(visited_states, dtype=np.float64)
-    if states.ndim != 2 or states.shape[1] != 4 or states.shape[0] == 0:
-        raise ValueError(
-            f"visited_states must be a non-empty (steps, 4) CartPole array, got shape "
-            f"{states.shape} (train with record_states=True)"
-        )
-    if not np.isfinite(states).all():
-        raise ValueError("visited_states must be finite (no NaN or inf)")
-    lengths = np.asarray(scores, dtype=np.int64).ravel()
-    if (lengths < 1).any() or lengths.sum() > states.shape[0]:
-        raise ValueError(
-            f"scores must be episode lengths >= 1 summing to at most {states.shape[0]} "
-            f"(the recorded steps), got a sum of {int(lengths.sum())}"
-        )
-    n = states.shape[0]
-    rest = n - int(lengths.sum())  # the last, uncounted episode (cut by the step budget)
-    ends = np.cumsum(np.concatenate([lengths, [rest] if rest else []])).astype(np.int64) - 1
-    last = np.zeros(n, dtype=bool)
-    last[ends] = True
-
-    c = _cartpole_physics()
-    inner = np.flatnonzero(~last)
-    next_states = np.empty_like(states)
-    next_states[inner] = states[inner + 1]
-    actions = np.empty(n, dtype=np.int64)
-    if inner.size:
-        pushed = [_cartpole_next(states[inner], np.full(inner.size, a), c) for a in (0, 1)]
-        error = [np.abs(p - next_states[inner]).sum(axis=1) for p in pushed]
-        actions[inner] = (error[1] < error[0]).astype(np.int64)
-    ends_only = np.flatnonzero(last)
-    actions[ends_only] = np.random.default_rng(seed).integers(0, 2, size=ends_only.size)
-    next_states[ends_only] = _cartpole_next(states[ends_only], actions[ends_only], c)
-
-    episode_lengths = np.concatenate([lengths, [rest] if rest else []]).astype(np.int64)
-    # A counted episode shorter than the limit terminated; one of exactly the limit's length
-    # may still have terminated on its last step: the physics (action-free here) tells.
-    counted_ends = ends[: lengths.size]
-    x_next, theta_next = next_states[counted_ends, 0], next_states[counted_ends, 2]
-    fell = (np.abs(x_next) > c["x_threshold"]) | (np.abs(theta_next) > c["theta_threshold_radians"])
-    terminated = np.zeros(n, dtype=bool)
-    terminated[counted_ends] = (episode_lengths[: lengths.size] < max_episode_steps) | fell
-    rewards = np.where(terminated, float(final_reward), 1.0).astype(np.float32)
-    return Transitions(
-        states=states.astype(np.float32),
-        actions=actions,
-        rewards=rewards,
-        next_states=next_states.astype(np.float32),
-        terminated=terminated,
-    )
-
-
-def transitions_from_run(result, seed=0) -> Transitions:
-    """:func:`transitions_from_states` of a ``TrainResult`` recorded with ``record_states=True``.
-
-    Raises:
-        ValueError: if the run did not record its states.
-    """
-    visited = getattr(result, "visited_states", None)
-    if visited is None:
-        raise ValueError("result has no visited_states: train with record_states=True")
-    config = result.config
-    return transitions_from_states(
-        visited, result.scores, config.max_episode_steps, config.final_reward, seed=seed
-    )
+    transitions = getattr(result, "transitions", None)
+    if transitions is None:
+        raise ValueError("result has no transitions: train with record_transitions=True")
+    return _check_transitions(transitions)
 
 
 def fill_cluster_memory(
@@ -407,7 +266,7 @@ def cluster_memory_from_run(
 
     The memory has the run's ``memory_size``. See :func:`fill_cluster_memory`.
     """
-    transitions = transitions_from_run(result, seed=seed)
+    transitions = transitions_from_run(result)
     if last is not None:
         last = _check_int("last", last)
         transitions = Transitions(*(field[-last:] for field in transitions))

@@ -244,7 +244,7 @@ def plot_memory_histograms(
 
     Args:
         memory_states: ``(M, d)`` states in the memory (see :func:`memory_states`).
-        visited_states: ``(N, d)`` every state visited (``train(..., record_states=True)``).
+        visited_states: ``(N, d)`` every state visited (``train(..., record_transitions=True)``).
         feature_names: ``d`` names, one per panel.
         bins: bins per feature (an int >= 1).
         axes: ``d`` Axes to draw on (a new 1 × d figure if None).
@@ -381,7 +381,7 @@ def memory_size_run_view(
         memory_size=memory_size,
         learning_starts=min(config.learning_starts, memory_size),
     )
-    result = train(run, progress=progress, record_states=True)
+    result = train(run, progress=progress, record_transitions=True)
     d = result.visited_states.shape[1]
     fig = plt.figure(figsize=(3.2 * d, 6.5), layout="constrained")
     grid = fig.add_gridspec(2, d)

@@ -1,0 +1,755 @@
+"""Lesson 08's helpers: Table 1 as data, the paper's claims tested over seeds, and the widgets.
+
+The paper (*Experience Diversity in Deep Q Networks*) compares its replay memories with one
+unseeded run each. Lesson 08 re-runs its seven configurations over many seeds
+(:mod:`dqn_lessons.experiments`) and asks which of its claims survive. This module holds the
+parts of that lesson that are code rather than prose:
+
+- :func:`table1_rows` / :func:`format_table1`: the paper's Table 1 built from
+  :data:`~dqn_lessons.config.PAPER_CONFIGS` (the fields that differ) and the scores the paper
+  reported (:data:`~dqn_lessons.plots.paper.PAPER_REPORTED`);
+- :func:`paper_claims` / :func:`format_claims`: the paper's four claims, each with a verdict
+  (:data:`HOLDS`, :data:`DOES_NOT_HOLD`, :data:`CANNOT_TELL` or :data:`NOT_TESTED`) computed
+  from bootstrap confidence intervals, so the lesson's prose never hard-codes one;
+- :func:`run_costs` / :func:`format_costs` / :func:`grid_wall_time`: wall time and run-to-run
+  spread per configuration, from the runs' metadata;
+- widget callbacks, plain functions of the widget values: :func:`compare_view` (the config
+  picker: Fig. 5 and Fig. 6 for the chosen configs), :func:`live_config` and
+  :func:`plot_live_run` (a short live cluster-memory run set beside the shipped runs);
+- :func:`locate_results`: find the shipped results folder from a notebook or elsewhere.
+
+**How a verdict is decided.** A comparison "A beats B" is *supported* when the bootstrap CI of
+mean(A) − mean(B) lies above 0 **and** the CI of the probability of improvement
+P(A > B) + ½ P(A = B) lies above 0.5; it is *contradicted* when both lie on the other side;
+otherwise the seeds cannot tell. The intervals are pairwise, at the rows' confidence level, and
+not corrected for making several comparisons at once.
+
+>>> from dqn_lessons.stats import summarise
+>>> rows = summarise({"cl1": [230.0, 240.0, 250.0, 245.0],
+...                   "rec4": [180.0, 190.0, 185.0, 175.0]}, n_resamples=1000)
+>>> claim = paper_claims(rows, n_resamples=1000)[1]
+>>> claim.number, claim.verdict
+(2, 'holds')
+"""
+
+from __future__ import annotations
+
+import calendar
+import dataclasses
+import math
+import os
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from dqn_lessons.config import PAPER_CONFIGS, WEIGHTINGS, DQNConfig
+from dqn_lessons.plots.paper import (
+    CONFIG_COLOURS,
+    PAPER_REPORTED,
+    plot_average_scores,
+    plot_running_average,
+)
+from dqn_lessons.seeding import SeedLike
+from dqn_lessons.stats import Row, difference_ci, probability_of_improvement
+
+__all__ = [
+    "CANNOT_TELL",
+    "DOES_NOT_HOLD",
+    "HOLDS",
+    "NOT_TESTED",
+    "PAPER_ORDER",
+    "Claim",
+    "Comparison",
+    "Cost",
+    "compare",
+    "compare_view",
+    "format_claims",
+    "format_costs",
+    "format_table1",
+    "grid_wall_time",
+    "live_config",
+    "live_score",
+    "locate_results",
+    "median_run",
+    "paper_claims",
+    "plot_live_run",
+    "run_costs",
+    "table1_rows",
+]
+
+HOLDS = "holds"
+"""Verdict: the seeds support the claim (every interval on the claim's side)."""
+DOES_NOT_HOLD = "does not hold"
+"""Verdict: the seeds contradict the claim (an interval clearly on the other side)."""
+CANNOT_TELL = "cannot tell"
+"""Verdict: an interval includes "no difference" (0, or 0.5 for the probability)."""
+NOT_TESTED = "not tested"
+"""Verdict: the results hold no runs of a configuration the claim is about."""
+
+PAPER_ORDER = ("cl1", "modE", "quant", "rec4", "rec8", "norm4", "norm8")
+"""The paper's configurations in the order of its Table 1."""
+
+_SOURCE = {"fig5": "Fig. 5", "fig9": "Fig. 9"}
+
+
+# --------------------------------------------------------------------------- Table 1
+
+
+def table1_rows(
+    configs: Mapping[str, DQNConfig] = PAPER_CONFIGS,
+    reported: Mapping[str, Mapping[str, float]] = PAPER_REPORTED,
+) -> list[dict]:
+    """Table 1 as data: per config, the fields that differ between configs and the paper's score.
+
+    Args:
+        configs: ``{name: DQNConfig}``, by default the paper's seven.
+        reported: ``{figure key: {config: reported average score}}`` (``PAPER_REPORTED``).
+
+    Returns:
+        One dict per config, in ``configs`` order: ``"config"``, then each field whose value
+        is not the same in all configs (the name excepted), then ``"paper score"`` and
+        ``"read from"`` (one entry per figure that reports the config, e.g. cl1 in both
+        Fig. 5 and Fig. 9; None where the paper reports none).
+
+    Raises:
+        ValueError: for an empty ``configs`` or a value that is not a DQNConfig.
+
+    >>> rows = table1_rows()
+    >>> [k for k in rows[0] if k not in ("config", "paper score", "read from")]
+    ['memory', 'n_clusters', 'weighting', 'exploration']
+    >>> rows[0]["paper score"], rows[0]["read from"]
+    ('236 / 265', 'Fig. 5 / Fig. 9')
+    """
+    if not isinstance(configs, Mapping) or not configs:
+        raise ValueError("configs must be a non-empty mapping {name: DQNConfig}")
+    for name, config in configs.items():
+        if not isinstance(config, DQNConfig):
+            raise ValueError(f"configs[{name!r}] must be a DQNConfig, got {type(config).__name__}")
+    varying = [
+        f.name
+        for f in dataclasses.fields(DQNConfig)
+        if f.name != "name" and len({getattr(c, f.name) for c in configs.values()}) > 1
+    ]
+    rows = []
+    for name, config in configs.items():
+        row = {"config": name}
+        row.update({field: getattr(config, field) for field in varying})
+        found = [
+            (f"{values[name]:.0f}", _SOURCE.get(key, key))
+            for key, values in reported.items()
+            if name in values
+        ]
+        row["paper score"] = " / ".join(score for score, _ in found) or None
+        row["read from"] = " / ".join(source for _, source in found) or None
+        rows.append(row)
+    return rows
+
+
+def format_table1(rows: Sequence[dict] | None = None) -> str:
+    """:func:`table1_rows` (by default of the paper's configs) as a Markdown table.
+
+    >>> print(format_table1().splitlines()[2])
+    | cl1 | uniform | 1 | uniform | epsilon | 236 / 265 | Fig. 5 / Fig. 9 |
+    """
+    rows = table1_rows() if rows is None else list(rows)
+    if not rows:
+        raise ValueError("rows must not be empty")
+    header = list(rows[0])
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    for row in rows:
+        cells = ["—" if row.get(key) is None else str(row[key]) for key in header]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- claims
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Is ``variant`` better than ``other``? Two bootstrap intervals and what they say.
+
+    Attributes:
+        variant, other: config names.
+        difference: mean(variant) − mean(other); ``difference_ci`` its CI (None: < 2 runs).
+        improvement: P(variant > other) + ½ P(equal); ``improvement_ci`` its CI.
+        outcome: ``"better"``, ``"worse"`` or ``"cannot tell"`` (see the module docstring).
+    """
+
+    variant: str
+    other: str
+    difference: float
+    difference_ci: tuple[float, float] | None
+    improvement: float
+    improvement_ci: tuple[float, float] | None
+    outcome: str
+
+    def __str__(self) -> str:
+        def interval(ci, spec):
+            return "" if ci is None else f" [{ci[0]:{spec}}, {ci[1]:{spec}}]"
+
+        return (
+            f"{self.variant} − {self.other} = {self.difference:+.1f}"
+            f"{interval(self.difference_ci, '+.1f')}, "
+            f"P({self.variant} > {self.other}) = {self.improvement:.2f}"
+            f"{interval(self.improvement_ci, '.2f')}"
+        )
+
+
+def _check_scores(name: str, values) -> np.ndarray:
+    array = np.asarray(values, dtype=np.float64)
+    if array.ndim != 1 or array.size == 0 or not np.isfinite(array).all():
+        raise ValueError(f"{name} must be a non-empty 1-D sequence of finite run scores")
+    return array
+
+
+def compare(
+    variant: str,
+    variant_scores,
+    other: str,
+    other_scores,
+    confidence: float = 0.95,
+    n_resamples: int = 10_000,
+    seed: SeedLike = 0,
+) -> Comparison:
+    """Compare two configurations' run scores (see the module docstring for the rule).
+
+    Args:
+        variant, other: the configs' names.
+        variant_scores, other_scores: ``(n,)`` and ``(m,)`` run scores; with fewer than two
+            runs on either side there is no interval and the outcome is ``"cannot tell"``.
+        confidence, n_resamples, seed: as in :func:`dqn_lessons.stats.difference_ci`.
+
+    Returns:
+        A :class:`Comparison`.
+
+    Raises:
+        ValueError: for empty or non-finite scores (naming the argument).
+
+    >>> compare("a", [300, 310, 305], "b", [200, 210, 205], n_resamples=500).outcome
+    'better'
+    >>> compare("a", [200, 310, 250], "b", [210, 300, 260], n_resamples=500).outcome
+    'cannot tell'
+    """
+    x = _check_scores("variant_scores", variant_scores)
+    y = _check_scores("other_scores", other_scores)
+    difference = float(x.mean() - y.mean())
+    improvement = float(
+        (np.sum(x[:, None] > y[None, :]) + 0.5 * np.sum(x[:, None] == y[None, :]))
+        / (x.size * y.size)
+    )
+    if x.size < 2 or y.size < 2:
+        return Comparison(variant, other, difference, None, improvement, None, CANNOT_TELL)
+    d = difference_ci(x, y, confidence, n_resamples, seed)
+    p = probability_of_improvement(x, y, confidence, n_resamples, seed)
+    if d.low > 0 and p.low > 0.5:
+        outcome = "better"
+    elif d.high < 0 and p.high < 0.5:
+        outcome = "worse"
+    else:
+        outcome = CANNOT_TELL
+    return Comparison(
+        variant, other, difference, (d.low, d.high), improvement, (p.low, p.high), outcome
+    )
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One of the paper's claims and what the seeds say about it.
+
+    Attributes:
+        number: 1–4, in the order of lesson 08.
+        statement: the claim, e.g. ``"rec4 is below cl1"``.
+        verdict: :data:`HOLDS`, :data:`DOES_NOT_HOLD`, :data:`CANNOT_TELL` or :data:`NOT_TESTED`.
+        evidence: the numbers behind the verdict, one comparison per line.
+        comparisons: the :class:`Comparison` objects the verdict was made from.
+    """
+
+    number: int
+    statement: str
+    verdict: str
+    evidence: str
+    comparisons: tuple[Comparison, ...]
+
+    def __str__(self) -> str:
+        return f"({self.number}) {self.statement}: {self.verdict.upper()}\n{self.evidence}"
+
+
+def _verdict(outcomes: Sequence[str], supports: str, missing: bool) -> str:
+    """Combine the outcomes of a claim's comparisons.
+
+    ``supports`` is the outcome that backs the claim (``"better"`` or ``"worse"``); the other
+    definite outcome contradicts it.
+    """
+    if not outcomes:
+        return NOT_TESTED
+    against = "worse" if supports == "better" else "better"
+    if any(o == against for o in outcomes):
+        return DOES_NOT_HOLD
+    if not missing and all(o == supports for o in outcomes):
+        return HOLDS
+    return CANNOT_TELL
+
+
+def _reason(comparison: Comparison, supports: str) -> str:
+    if comparison.outcome == supports:
+        return "supports the claim"
+    if comparison.outcome == CANNOT_TELL:
+        if comparison.difference_ci is None:
+            return "cannot tell (fewer than 2 runs, no interval)"
+        return "cannot tell (an interval includes no difference)"
+    return "contradicts the claim"
+
+
+def _evidence(
+    comparisons: Sequence[Comparison], supports: Sequence[str], missing: Sequence[str]
+) -> str:
+    lines = [f"  - {c}: {_reason(c, s)}" for c, s in zip(comparisons, supports, strict=True)]
+    if missing:
+        lines.append(f"  - no runs of {', '.join(missing)}: those comparisons are not made")
+    return "\n".join(lines)
+
+
+def paper_claims(
+    rows: Sequence[Row],
+    n_resamples: int = 10_000,
+    seed: SeedLike = 0,
+) -> list[Claim]:
+    """The paper's four claims, each judged from the run scores in ``rows``.
+
+    1. norm8 has the best average score (norm8 against every other config present);
+    2. rec4 is below cl1;
+    3. rec8, norm4 and norm8 beat cl1;
+    4. modE and quant are no better than cl1 (a supported loss backs it, a supported gain
+       contradicts it).
+
+    Each comparison is made by :func:`compare` from the rows' run scores at the rows'
+    confidence level. A claim *holds* when every one of its comparisons supports it, *does
+    not hold* when one contradicts it, and otherwise the seeds *cannot tell*; a claim whose
+    configs have no runs at all is *not tested* (and a claim missing some of its configs can
+    at best be "cannot tell").
+
+    Args:
+        rows: rows of :func:`dqn_lessons.stats.summarise` (any baseline), one per config.
+        n_resamples: bootstrap resamples per interval.
+        seed: bootstrap seed.
+
+    Returns:
+        Four :class:`Claim` objects, in the order above.
+
+    Raises:
+        ValueError: if ``rows`` is empty, not rows of ``summarise``, or names a config twice.
+    """
+    rows = list(rows) if isinstance(rows, Sequence) and not isinstance(rows, str) else None
+    if not rows or not all(isinstance(row, Row) for row in rows):
+        raise ValueError("rows must be a non-empty list of dqn_lessons.stats.Row (summarise)")
+    scores = {row.config: np.asarray(row.scores, dtype=np.float64) for row in rows}
+    if len(scores) != len(rows):
+        raise ValueError(f"rows must name each config once, got {[r.config for r in rows]}")
+    confidence = rows[0].confidence
+
+    def judge(number, statement, pairs, supports):
+        present = [(a, b) for a, b in pairs if a in scores and b in scores]
+        missing = sorted({n for pair in pairs for n in pair if n not in scores})
+        comparisons = tuple(
+            compare(a, scores[a], b, scores[b], confidence, n_resamples, seed) for a, b in present
+        )
+        verdict = _verdict([c.outcome for c in comparisons], supports, bool(missing))
+        evidence = _evidence(comparisons, [supports] * len(comparisons), missing)
+        return Claim(number, statement, verdict, evidence, comparisons)
+
+    others = [name for name in PAPER_ORDER if name != "norm8"]
+    others += [name for name in scores if name not in PAPER_ORDER]
+    best = judge(1, "norm8 has the best average score", [("norm8", o) for o in others], "better")
+    if "norm8" in scores:
+        top = max(scores, key=lambda name: scores[name].mean())
+        note = f"  - highest mean: {top} ({scores[top].mean():.1f}); norm8: {scores['norm8'].mean():.1f}"
+        best = replace(best, evidence=note + ("\n" + best.evidence if best.evidence else ""))
+    return [
+        best,
+        judge(2, "rec4 is below cl1", [("rec4", "cl1")], "worse"),
+        judge(
+            3,
+            "rec8, norm4 and norm8 beat cl1",
+            [("rec8", "cl1"), ("norm4", "cl1"), ("norm8", "cl1")],
+            "better",
+        ),
+        judge(
+            4, "modE and quant are no better than cl1", [("modE", "cl1"), ("quant", "cl1")], "worse"
+        ),
+    ]
+
+
+def format_claims(claims: Sequence[Claim]) -> str:
+    """The claims as Markdown: a bold verdict per claim, its numbers indented below.
+
+    >>> from dqn_lessons.stats import summarise
+    >>> rows = summarise({"cl1": [230.0, 240.0, 250.0], "rec4": [235.0, 245.0, 240.0]},
+    ...                  n_resamples=500)
+    >>> print(format_claims(paper_claims(rows, n_resamples=500)).splitlines()[0])
+    1. norm8 has the best average score — **not tested**
+    """
+    claims = list(claims)
+    if not claims or not all(isinstance(c, Claim) for c in claims):
+        raise ValueError("claims must be a non-empty list of Claim (paper_claims)")
+    return "\n".join(
+        f"{c.number}. {c.statement} — **{c.verdict}**" + (f"\n{c.evidence}" if c.evidence else "")
+        for c in claims
+    )
+
+
+# --------------------------------------------------------------------------- costs
+
+
+@dataclass(frozen=True)
+class Cost:
+    """Wall time and spread of one configuration's runs (from the result files).
+
+    Attributes:
+        config: the config's name.
+        runs: runs loaded.
+        mean_score: mean of the run scores; std_score: their sample std (None for one run).
+        mean_steps: mean environment steps per run.
+        seconds: wall time of the config's runs: the longest ``Run.seconds`` (seeds trained
+            together in lockstep share one clock, so their times are not summed).
+        incomplete: runs stopped by the step cap.
+    """
+
+    config: str
+    runs: int
+    mean_score: float
+    std_score: float | None
+    mean_steps: float
+    seconds: float
+    incomplete: int
+
+
+def _check_results(results) -> Mapping:
+    if not isinstance(results, Mapping) or not results:
+        raise ValueError("results must be a non-empty mapping {config: [Run, ...]} (load_results)")
+    for name, runs in results.items():
+        if not runs:
+            raise ValueError(f"results[{name!r}] holds no runs")
+    return results
+
+
+def run_costs(results) -> list[Cost]:
+    """One :class:`Cost` per config of ``results`` (``load_results``), in the paper's order.
+
+    Raises:
+        ValueError: for empty results or a config without runs.
+    """
+    results = _check_results(results)
+    names = [n for n in PAPER_ORDER if n in results] + sorted(
+        n for n in results if n not in PAPER_ORDER
+    )
+    costs = []
+    for name in names:
+        runs = results[name]
+        scores = np.array([run.score for run in runs])
+        costs.append(
+            Cost(
+                config=name,
+                runs=len(runs),
+                mean_score=float(scores.mean()),
+                std_score=float(scores.std(ddof=1)) if scores.size > 1 else None,
+                mean_steps=float(np.mean([run.steps for run in runs])),
+                seconds=float(max(run.seconds for run in runs)),
+                incomplete=sum(not run.complete for run in runs),
+            )
+        )
+    return costs
+
+
+def format_costs(costs: Sequence[Cost]) -> str:
+    """The costs as a Markdown table."""
+    costs = list(costs)
+    if not costs:
+        raise ValueError("costs must not be empty")
+    lines = [
+        "| config | runs | mean score | std across runs | std / mean | steps per run | "
+        "wall time (s) | µs per seed-step | stopped by step cap |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for c in costs:
+        std = "—" if c.std_score is None else f"{c.std_score:.1f}"
+        ratio = "—" if c.std_score is None else f"{c.std_score / c.mean_score:.2f}"
+        per_step = 1e6 * c.seconds / max(1.0, c.mean_steps * c.runs)
+        lines.append(
+            f"| {c.config} | {c.runs} | {c.mean_score:.1f} | {std} | {ratio} | "
+            f"{c.mean_steps:,.0f} | {c.seconds:,.0f} | {per_step:.0f} | {c.incomplete} |"
+        )
+    return "\n".join(lines)
+
+
+def _timestamp(text) -> float | None:
+    if not isinstance(text, str):
+        return None
+    try:
+        return float(calendar.timegm(time.strptime(text, "%Y-%m-%dT%H:%M:%SZ")))
+    except ValueError:
+        return None
+
+
+def grid_wall_time(results) -> float | None:
+    """Seconds from the first run's start to the last run's end, from the files' metadata.
+
+    A run's start is its ``created`` time minus its ``seconds``. None when no run records a
+    readable ``created`` time.
+
+    Raises:
+        ValueError: for empty results.
+    """
+    results = _check_results(results)
+    starts, ends = [], []
+    for runs in results.values():
+        for run in runs:
+            end = _timestamp(run.meta.get("created"))
+            if end is not None:
+                starts.append(end - run.seconds)
+                ends.append(end)
+    if not ends:
+        return None
+    return float(max(ends) - min(starts))
+
+
+def median_run(runs: Sequence):
+    """The run whose score is the median of its config's runs (the lower one for an even count).
+
+    Raises:
+        ValueError: for no runs.
+    """
+    runs = list(runs)
+    if not runs:
+        raise ValueError("runs must hold at least one run")
+    ordered = sorted(runs, key=lambda run: run.score)
+    return ordered[(len(ordered) - 1) // 2]
+
+
+# --------------------------------------------------------------------------- widgets
+
+
+def compare_view(
+    run_scores: Mapping[str, Sequence[float]],
+    run_scored: Mapping[str, Sequence[np.ndarray]],
+    configs: Sequence[str],
+    window: int | None = 100,
+    paper_values: Mapping[str, float] | None = None,
+    n_resamples: int = 2000,
+) -> Figure:
+    """The config picker's callback: Fig. 5 (left) and Fig. 6 (right) for ``configs`` only.
+
+    Args:
+        run_scores: ``{config: (n,) run scores}`` (``Results.scores()``).
+        run_scored: ``{config: [scored-episode arrays]}`` (``Results.scored()``).
+        configs: the chosen configs (at least one), drawn in this order.
+        window: the running average's window (None: the average so far).
+        paper_values: the paper's values to mark on the bars (default: Fig. 5's and Fig. 9's,
+            where Fig. 9's plain-DQN value gives way to Fig. 5's).
+        n_resamples: bootstrap resamples for the bars' CIs (2000 keeps it well under a second).
+
+    Returns:
+        The Figure, two Axes.
+
+    Raises:
+        ValueError: for no configs, or a config not in ``run_scores`` or ``run_scored``.
+    """
+    if isinstance(configs, str):
+        configs = [configs]
+    configs = list(configs)
+    if not configs:
+        raise ValueError("configs must name at least one config (pick one in the list)")
+    unknown = [c for c in configs if c not in run_scores or c not in run_scored]
+    if unknown:
+        raise ValueError(f"configs: no runs of {unknown}; known: {list(run_scores)}")
+    if paper_values is None:
+        paper_values = {**PAPER_REPORTED["fig9"], **PAPER_REPORTED["fig5"]}
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13.0, 4.8), layout="constrained")
+    plot_average_scores(
+        {c: run_scores[c] for c in configs},
+        paper_values=paper_values,
+        ax=left,
+        n_resamples=n_resamples,
+        title="Fig. 5: mean run score, 95 % CI",
+    )
+    plot_running_average(
+        {c: run_scored[c] for c in configs},
+        window=window,
+        ax=right,
+        title="Fig. 6: running average, mean over seeds, 95 % band",
+    )
+    return fig
+
+
+def live_config(
+    base: DQNConfig, n_clusters: int, weighting: str, steps: int, seed: int = 0
+) -> DQNConfig:
+    """The config of the live run: ``base`` with a cluster memory of ``n_clusters`` clusters.
+
+    Args:
+        base: the protocol config to start from (``protocol_config`` or ``quick_config`` of a
+            paper config).
+        n_clusters: clusters, in [1, ``base.memory_size``].
+        weighting: one of ``"uniform"``, ``"normalised"``, ``"reciprocal"``.
+        steps: the run's budget in environment steps (>= 1); it replaces ``base.max_steps``.
+        seed: the run's seed (>= 0).
+
+    Returns:
+        The DQNConfig, named e.g. ``"live k=8 normalised"``.
+
+    Raises:
+        ValueError: naming the bad parameter.
+
+    >>> from dqn_lessons.experiments import quick_config
+    >>> cfg = live_config(quick_config(PAPER_CONFIGS["cl1"]), 8, "normalised", 3000)
+    >>> cfg.name, cfg.memory, cfg.n_clusters, cfg.max_steps
+    ('live k=8 normalised', 'cluster', 8, 3000)
+    """
+    if not isinstance(base, DQNConfig):
+        raise ValueError(f"base must be a DQNConfig, got {type(base).__name__}")
+    for name, value, low in (("n_clusters", n_clusters, 1), ("steps", steps, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
+    if n_clusters > base.memory_size:
+        raise ValueError(f"n_clusters must be in [1, {base.memory_size}], got {n_clusters}")
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    return replace(
+        base,
+        name=f"live k={n_clusters} {weighting}",
+        memory="cluster",
+        n_clusters=int(n_clusters),
+        weighting=weighting,
+        max_steps=int(steps),
+        seed=int(seed),
+    )
+
+
+def live_score(result) -> tuple[float, str]:
+    """The score of a live run and what it is the mean of.
+
+    The mean of its scored episodes if it reached any; otherwise the mean of all its
+    completed episodes (a short budget may end before ε reaches its minimum).
+
+    Returns:
+        ``(score, description)``, e.g. ``(143.2, "mean of 7 scored episodes")``.
+
+    Raises:
+        ValueError: if the run completed no episode.
+    """
+    scores = np.asarray(result.scores)
+    if scores.size == 0:
+        raise ValueError("result completed no episode: give the live run more steps")
+    if result.scoring_started >= 0 and scores.size > result.scoring_started:
+        scored = scores[result.scoring_started :]
+        return float(scored.mean()), f"mean of {scored.size} scored episodes"
+    return float(scores.mean()), f"mean of all {scores.size} episodes (none was scored)"
+
+
+def plot_live_run(
+    run_scores: Mapping[str, Sequence[float]],
+    score: float,
+    label: str,
+    order: Sequence[str] | None = None,
+) -> Figure:
+    """The shipped runs' scores per config, with a live run's score marked across them.
+
+    Args:
+        run_scores: ``{config: (n,) run scores}`` of the shipped (or quick) grid.
+        score: the live run's score (finite).
+        label: says what the live run is and how its budget differs, e.g.
+            ``"live k=8 normalised: 3000 steps (short budget, not comparable)"``.
+        order: the configs to draw (default: all, in the paper's order first).
+
+    Returns:
+        The Figure.
+
+    Raises:
+        ValueError: for empty ``run_scores``, a non-finite ``score``, an empty ``label`` or an
+            ``order`` naming an unknown config.
+    """
+    if not isinstance(run_scores, Mapping) or not run_scores:
+        raise ValueError("run_scores must be a non-empty mapping {config: run scores}")
+    if (
+        isinstance(score, bool)
+        or not isinstance(score, (int, float, np.number))
+        or not math.isfinite(score)
+    ):
+        raise ValueError(f"score must be a finite number, got {score!r}")
+    if not isinstance(label, str) or not label.strip():
+        raise ValueError("label must say what the live run is, got an empty label")
+    if order is None:
+        order = [n for n in PAPER_ORDER if n in run_scores]
+        order += [n for n in run_scores if n not in order]
+    else:
+        order = list(order)
+        unknown = [n for n in order if n not in run_scores]
+        if unknown or not order:
+            raise ValueError(
+                f"order names configs without runs: {unknown}; known: {list(run_scores)}"
+            )
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.0 * len(order) + 3.0), 4.5), layout="constrained")
+    counts = []
+    for i, name in enumerate(order):
+        values = _check_scores(f"run_scores[{name!r}]", run_scores[name])
+        counts.append(values.size)
+        offsets = np.linspace(-0.2, 0.2, values.size) if values.size > 1 else np.zeros(1)
+        colour = CONFIG_COLOURS.get(name, f"C{i % 10}")
+        ax.scatter(
+            i + offsets,
+            values,
+            s=22,
+            color=colour,
+            alpha=0.8,
+            label="one shipped run (seed)" if i == 0 else None,
+        )
+        ax.hlines(
+            values.mean(),
+            i - 0.3,
+            i + 0.3,
+            color="black",
+            lw=2,
+            label="mean of the shipped runs" if i == 0 else None,
+        )
+    ax.axhline(score, color="crimson", ls="--", lw=2, label=f"{label}: {score:.1f}")
+    ax.set_xticks(np.arange(len(order)), order)
+    ax.set_xlabel("configuration")
+    ax.set_ylabel("run score (mean steps per scored episode)")
+    ax.set_ylim(bottom=0)
+    low, high = min(counts), max(counts)
+    seeds = f"{low}" if low == high else f"{low}–{high}"
+    ax.set_title(f"The live run beside the shipped runs ({seeds} seeds per config)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2, fontsize=8)
+    return fig
+
+
+# --------------------------------------------------------------------------- locating
+
+
+def locate_results(path: str | os.PathLike) -> Path | None:
+    """The results folder ``path`` names, or None if it does not exist.
+
+    An absolute path is taken as is. A relative one is tried against the working directory
+    first (a notebook runs in ``notebooks/``, so ``"../results/paper"``), then against the
+    repository's ``notebooks/`` folder and its root, found from this package's location (for
+    a notebook run from elsewhere). No ``sys.path`` changes are involved.
+
+    >>> locate_results("/no/such/folder") is None
+    True
+    """
+    if not isinstance(path, (str, os.PathLike)) or not str(path):
+        raise ValueError(f"path must be a non-empty path, got {path!r}")
+    path = Path(path).expanduser()
+    if path.is_absolute():
+        return path if path.is_dir() else None
+    root = Path(__file__).resolve().parents[2]
+    for anchor in (Path.cwd(), root / "notebooks", root):
+        candidate = (anchor / path).resolve()
+        if candidate.is_dir():
+            return candidate
+    return None

@@ -1,0 +1,115 @@
+"""Every widget of every lesson, moved in a live kernel (nbmake only renders them).
+
+Each notebook that uses ipywidgets is executed once more in quick mode (conftest.py sets
+``DQN_LESSONS_QUICK=1``, which the kernel inherits) in a kernel we keep open. Then the code of
+tests/widget_probe.py runs in that kernel: every value widget wired to an ``interactive`` is set
+to its minimum, a value between and its maximum (a dropdown: its options), and each assignment
+must run the callback without an exception, show a figure, show something different from the
+value before, and answer within the response budget. Buttons are clicked only where their work
+is cheap in quick mode (``CLICK_BUTTONS``); elsewhere the test says it skipped them.
+
+The measured times are written to ``widget_timings.json`` under the test's tmp_path and printed
+(``pytest -s`` or ``-rA`` shows them).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import time
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+ROOT = pathlib.Path(__file__).parent.parent
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+PROBE = pathlib.Path(__file__).with_name("widget_probe.py")
+
+# A widget must answer within this many seconds for what it recomputes (issue 6); CI machines
+# under load may raise it through the environment, never silently.
+RESPONSE_SECONDS = float(os.environ.get("DQN_LESSONS_WIDGET_SECONDS", "1.0"))
+# Notebooks whose buttons are cheap enough in quick mode to be clicked (min and max of the
+# widgets beside them). A button's work may take longer than a slider's: it has a progress bar.
+CLICK_BUTTONS = {"03_dqn_cartpole.ipynb"}
+BUTTON_SECONDS = 120.0
+
+
+def uses_widgets(path: pathlib.Path) -> bool:
+    nb = nbformat.read(path, as_version=4)
+    return any("ipywidgets" in cell.source for cell in nb.cells if cell.cell_type == "code")
+
+
+WIDGET_NOTEBOOKS = [p for p in NOTEBOOKS if uses_widgets(p)]
+
+
+def run_probe(path: pathlib.Path, click_buttons: bool) -> tuple[dict, float]:
+    """Execute ``path`` in a fresh kernel, then the probe in the same kernel; its report."""
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(
+        nb,
+        kernel_name="python3",
+        timeout=900,
+        startup_timeout=180,
+        resources={"metadata": {"path": str(path.parent)}},
+    )
+    source = PROBE.read_text() + f"\nprobe(click_buttons={click_buttons!r})\n"
+    probe_cell = nbformat.v4.new_code_cell(source)
+    start = time.perf_counter()
+    with client.setup_kernel():
+        for index, cell in enumerate(nb.cells):
+            client.execute_cell(cell, index)
+        executed = time.perf_counter() - start
+        nb.cells.append(probe_cell)
+        client.execute_cell(probe_cell, len(nb.cells) - 1)
+    text = "".join(o.get("text", "") for o in probe_cell.outputs if o.output_type == "stream")
+    errors = [o for o in probe_cell.outputs if o.output_type == "error"]
+    assert not errors, "\n".join("\n".join(o["traceback"]) for o in errors)
+    lines = [line for line in text.splitlines() if line.startswith("@@WIDGET_PROBE@@")]
+    assert lines, f"the probe printed no report:\n{text[-2000:]}"
+    return json.loads(lines[-1][len("@@WIDGET_PROBE@@") :]), executed
+
+
+def problems_of(step: dict, budget: float) -> list[str]:
+    found = []
+    if step["errors"]:
+        found.append("raised:\n" + step["errors"][-1])
+    if not step["figures"]:
+        found.append(f"showed no figure (text: {step['text']!r})")
+    if not step["changed"]:
+        found.append("showed the same output as the value before")
+    if step["seconds"] > budget:
+        found.append(f"took {step['seconds']:.2f} s (budget {budget:.1f} s)")
+    return found
+
+
+@pytest.mark.parametrize("path", WIDGET_NOTEBOOKS, ids=lambda p: p.stem)
+def test_every_widget_answers(path, tmp_path):
+    report, executed = run_probe(path, click_buttons=path.name in CLICK_BUTTONS)
+    assert report["interactives"] or report["buttons"], (
+        f"{path.name} imports ipywidgets but made no interactive and no button"
+    )
+    failures, lines = [], [f"{path.name}: executed in {executed:.0f} s"]
+    for container in report["interactives"]:
+        for widget in container["widgets"]:
+            for step in widget["steps"]:
+                label = f"{container['name']} {widget['widget']} = {step.get('value')}"
+                if "skipped" in step:
+                    lines.append(f"  {label}: SKIPPED {step['skipped']}")
+                    continue
+                lines.append(f"  {label}: {step['seconds']:.3f} s, {step['figures']} figure(s)")
+                failures += [f"{label} {problem}" for problem in problems_of(step, RESPONSE_SECONDS)]
+    for button in report["buttons"]:
+        if "skipped" in button:
+            lines.append(f"  {button['widget']}: SKIPPED {button['skipped']}")
+            continue
+        for step in button["steps"]:
+            label = f"{button['widget']} clicked with {step['value']}"
+            lines.append(f"  {label}: {step['seconds']:.3f} s, {step['figures']} figure(s)")
+            failures += [f"{label} {problem}" for problem in problems_of(step, BUTTON_SECONDS)]
+    if report["standalone"]:
+        lines.append(f"  value widgets outside an interactive: {report['standalone']}")
+    (tmp_path / "widget_timings.json").write_text(json.dumps(report, indent=1))
+    print("\n".join(lines))
+    assert not failures, "\n".join(failures)
