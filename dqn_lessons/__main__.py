@@ -14,6 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from .config import PAPER_CONFIGS
+from .experiments import KNOWN_CONFIGS
 
 
 def _command_line(argv: list[str]) -> str:
@@ -22,10 +23,10 @@ def _command_line(argv: list[str]) -> str:
 
 def _config_names(text: str) -> list[str]:
     names = [n for n in text.replace(",", " ").split() if n]
-    unknown = [n for n in names if n not in PAPER_CONFIGS]
+    unknown = [n for n in names if n not in KNOWN_CONFIGS]
     if unknown:
         raise argparse.ArgumentTypeError(
-            f"unknown config(s) {', '.join(unknown)}; known: {', '.join(PAPER_CONFIGS)}"
+            f"unknown config(s) {', '.join(unknown)}; known: {', '.join(KNOWN_CONFIGS)}"
         )
     return names
 
@@ -61,8 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
         "episodes from ε ≤ ε_min + 0.01), one result file per run; finished runs are skipped.",
     )
     rep.add_argument("--configs", type=_config_names, default=list(PAPER_CONFIGS),
-                     help=f"configs, comma- or space-separated (default: all: "
-                          f"{','.join(PAPER_CONFIGS)})")
+                     help=f"configs, comma- or space-separated (default: Table 1's "
+                          f"{','.join(PAPER_CONFIGS)}; known: {','.join(KNOWN_CONFIGS)})")
     rep.add_argument("--seeds", type=_positive, default=10, help="seeds 0 .. N-1 (default 10)")
     rep.add_argument("--first-seed", type=_non_negative, default=0,
                      help="first seed (default 0)")
@@ -90,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Train one (config, seed) under lesson 08's protocol and print its score.",
     )
     one.add_argument("--config", required=True, type=lambda t: _config_names(t)[0],
-                     help=f"one of {', '.join(PAPER_CONFIGS)}")
+                     help=f"one of {', '.join(KNOWN_CONFIGS)}")
     one.add_argument("--seed", type=_non_negative, default=0, help="the seed (default 0)")
     one.add_argument("--out", type=Path, default=None,
                      help="also write the result file into this results folder")
@@ -154,7 +155,7 @@ def _train_one(args, command: str) -> int:
     from .train import train
 
     prepare = quick_config if args.quick else protocol_config
-    config = replace(prepare(PAPER_CONFIGS[args.config]), seed=args.seed)
+    config = replace(prepare(KNOWN_CONFIGS[args.config]), seed=args.seed)
     result = train(config, progress=True)
     scored = result.scores[result.scoring_started :] if result.scoring_started >= 0 else []
     if len(scored) == 0:

@@ -84,6 +84,7 @@ class DQNAgent:
         if self.target_update:
             self.target = copy.deepcopy(self.online).requires_grad_(False)
         self.learning_steps = 0
+        self.last_td_errors: np.ndarray | None = None
 
     def q_values(self, states: np.ndarray) -> np.ndarray:
         """Q-values of a batch ``(B, state_dim)`` (or one state) as a numpy array."""
@@ -98,7 +99,12 @@ class DQNAgent:
             return int(self.online(torch.from_numpy(state)).argmax())
 
     def learn(self, batch: Batch) -> float:
-        """One gradient step on ``batch``; returns the loss (mean squared TD error)."""
+        """One gradient step on ``batch``; returns the loss (mean squared TD error).
+
+        With importance-sampling ``batch.weights`` (prioritized replay) the squared errors are
+        weighted. The TD errors Q(s, a) − y are kept in ``last_td_errors`` ((B,) float32) for
+        ``PrioritizedMemory.update_priorities``.
+        """
         states = torch.from_numpy(batch.states)
         next_states = torch.from_numpy(batch.next_states)
         actions = torch.from_numpy(batch.actions).unsqueeze(1)
@@ -120,8 +126,12 @@ class DQNAgent:
                 else:
                     next_value = q_next_target.max(dim=1).values
         target = rewards + self.gamma * not_done * next_value
-        q_taken = q.gather(1, actions).squeeze(1)
-        loss = torch.mean((q_taken - target) ** 2)
+        td_errors = q.gather(1, actions).squeeze(1) - target
+        if batch.weights is None:
+            loss = torch.mean(td_errors**2)
+        else:  # prioritized replay: importance-sampling weights correct the biased sampling
+            loss = torch.mean(torch.from_numpy(batch.weights) * td_errors**2)
+        self.last_td_errors = td_errors.detach().numpy()
 
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()

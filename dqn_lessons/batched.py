@@ -118,15 +118,15 @@ class _BatchedLearner:
         with torch.inference_mode():
             return self.online(torch.from_numpy(states)[:, None]).argmax(dim=2)[:, 0].numpy()
 
-    def learn(
-        self, states, actions, rewards, next_states, terminated, indices=None, weights=None
-    ) -> np.ndarray:
-        """One gradient step for every seed (the fields of S stacked :class:`Batch` es).
+    def learn(self, batches: Sequence) -> np.ndarray:
+        """One gradient step for every seed, on one :class:`Batch` per seed.
 
-        Shapes: states/next_states (S, B, d) float32, actions (S, B) int64, rewards and
-        terminated (S, B) float32 (``indices`` and ``weights`` are not used). Returns the
-        (S,) per-seed losses.
+        Returns the (S,) per-seed losses; the (S, B) TD errors are kept in
+        ``last_td_errors`` (for prioritized replay, whose ``weights`` weight the errors).
         """
+        states, actions, rewards, next_states, terminated = (
+            np.stack(arrays) for arrays in list(zip(*batches, strict=True))[:5]
+        )
         s, s2 = torch.from_numpy(states), torch.from_numpy(next_states)
         a = torch.from_numpy(actions).unsqueeze(2)
         r, not_done = torch.from_numpy(rewards), 1.0 - torch.from_numpy(terminated)
@@ -145,8 +145,13 @@ class _BatchedLearner:
                 else:
                     next_value = q_next_target.max(dim=2).values
         target = r + self.gamma * not_done * next_value
-        per_seed = torch.mean((q.gather(2, a).squeeze(2) - target) ** 2, dim=1)
+        td_errors = q.gather(2, a).squeeze(2) - target
+        squared = td_errors**2
+        if batches[0].weights is not None:
+            squared = torch.from_numpy(np.stack([b.weights for b in batches])) * squared
+        per_seed = torch.mean(squared, dim=1)
         loss = per_seed.sum()  # each slice's gradient is its own seed's gradient
+        self.last_td_errors = td_errors.detach().numpy()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
@@ -238,6 +243,7 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
     learner = _BatchedLearner([run.agent for run in runs], config)
     n_actions = runs[0].agent.n_actions
     wants_state = config.memory == "cluster" and config.weighting != "uniform"
+    prioritized = config.memory == "prioritized"
     max_steps = config.max_steps if config.max_steps is not None else np.inf
     start_time = time.perf_counter()
     total_steps = 0
@@ -273,10 +279,12 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
                 run.memory.sample(config.batch_size, state=next_states[i] if wants_state else None)
                 for i, run in enumerate(active)
             ]
-            losses = learner.learn(*(np.stack(arrays) for arrays in zip(*batches, strict=True)))
-            for run, loss in zip(active, losses.tolist(), strict=True):
+            losses = learner.learn(batches)
+            for i, (run, loss) in enumerate(zip(active, losses.tolist(), strict=True)):
                 run.loss_sum += loss
                 run.loss_count += 1
+                if prioritized:
+                    run.memory.update_priorities(batches[i].indices, learner.last_td_errors[i])
         # 5. episodes that ended; seeds that are done leave the stacked networks
         finished = []
         for i, run in enumerate(active):

@@ -18,9 +18,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
-__all__ = ["DQNConfig", "PAPER_CONFIGS", "MEMORIES", "WEIGHTINGS", "EXPLORATIONS"]
+__all__ = [
+    "DQNConfig", "PAPER_CONFIGS", "BEYOND_CONFIGS", "MEMORIES", "WEIGHTINGS", "EXPLORATIONS",
+]
 
-MEMORIES = ("uniform", "quantile", "cluster")
+MEMORIES = ("uniform", "quantile", "cluster", "prioritized")
 WEIGHTINGS = ("uniform", "normalised", "reciprocal")
 DISTANCES = ("transition", "state")
 BINNINGS = ("rank", "width")
@@ -59,7 +61,8 @@ class DQNConfig:
     """Reward of the terminating step (the paper: 0 instead of gymnasium's 1)."""
 
     memory: str = "uniform"
-    """Replay memory: ``"uniform"`` (ReplayMemory), ``"quantile"`` or ``"cluster"``."""
+    """Replay memory: ``"uniform"`` (ReplayMemory), ``"quantile"``, ``"cluster"`` or
+    ``"prioritized"`` (PER, the paper's related-work baseline)."""
 
     memory_size: int = 2000
     """Capacity of the replay memory, in transitions."""
@@ -80,6 +83,16 @@ class DQNConfig:
     quantile_binning: str = "rank"
     """Bins of a quantile memory: equal-count ``"rank"`` bins, or the paper's code's
     equal-``"width"`` bins."""
+
+    per_alpha: float = 0.6
+    """Prioritized replay: how strongly priorities shape sampling (0: uniform)."""
+
+    per_beta: float = 0.4
+    """Prioritized replay: the importance-sampling exponent at the start, annealed to 1."""
+
+    per_beta_steps: int = 100_000
+    """Prioritized replay: learning steps over which β rises linearly to 1 (Schaul et al.
+    anneal over the whole run; a paper-protocol run has ≈ 250 000 learning steps)."""
 
     learning_starts: int = 1000
     """Learning (and ε decay) begins once the memory holds this many transitions; until then
@@ -150,6 +163,9 @@ class DQNConfig:
         _check_int("n_clusters", self.n_clusters, 1, self.memory_size)
         _check_int("learning_starts", self.learning_starts, 1, self.memory_size)
         _check_int("train_every", self.train_every, 1)
+        _check_int("per_beta_steps", self.per_beta_steps, 0)
+        _check_float("per_alpha", self.per_alpha, 0.0, math.inf)
+        _check_float("per_beta", self.per_beta, 0.0, 1.0)
         _check_int("target_update", self.target_update, 0)
         _check_choice("memory", self.memory, MEMORIES)
         _check_choice("weighting", self.weighting, WEIGHTINGS)
@@ -247,3 +263,17 @@ PAPER_CONFIGS: dict[str, DQNConfig] = {
 """Table 1 of the paper. Shared by all: memory 2000, batch 64, γ 0.95, Adam, 2 × 64 ReLU,
 ε decay 0.001 per learning step to a floor of 0.001, CartPole with 4000-step episodes and a
 final reward of 0, learning after 1000 stored transitions (the paper's code)."""
+
+
+BEYOND_CONFIGS: dict[str, DQNConfig] = {
+    # Prioritized experience replay (Schaul et al., 2016), the paper's related work (§II-B).
+    "per": replace(_CL1, name="per", memory="prioritized"),
+    # A target network copied every 500 learning steps, and Double DQN on top of it.
+    "cl1_target": replace(_CL1, name="cl1_target", target_update=500),
+    "cl1_double": replace(_CL1, name="cl1_double", target_update=500, double_dqn=True),
+    "norm8_target": replace(PAPER_CONFIGS["norm8"], name="norm8_target", target_update=500),
+    "norm8_double": replace(
+        PAPER_CONFIGS["norm8"], name="norm8_double", target_update=500, double_dqn=True
+    ),
+}
+"""Lesson 09's configurations beyond the paper, under the same protocol and seeds."""

@@ -40,7 +40,10 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from . import __version__
-from .config import PAPER_CONFIGS, DQNConfig
+from .config import BEYOND_CONFIGS, PAPER_CONFIGS, DQNConfig
+
+KNOWN_CONFIGS = {**PAPER_CONFIGS, **BEYOND_CONFIGS}
+"""Every config the runner knows by name: Table 1's seven and lesson 09's."""
 
 __all__ = [
     "SCORED_EPISODES",
@@ -321,7 +324,8 @@ def load_results(path: str | os.PathLike) -> Results:
 
 
 def resolve_configs(configs: Iterable[str | DQNConfig] | Mapping[str, DQNConfig]) -> list:
-    """Names of ``PAPER_CONFIGS`` and/or DQNConfig objects → a list of DQNConfigs.
+    """Names of known configs (``PAPER_CONFIGS``, ``BEYOND_CONFIGS``) and/or DQNConfig
+    objects → a list of DQNConfigs.
 
     Raises:
         ValueError: for an unknown name (listing the known ones) or two configs with one name.
@@ -334,11 +338,11 @@ def resolve_configs(configs: Iterable[str | DQNConfig] | Mapping[str, DQNConfig]
     for item in configs:
         if isinstance(item, DQNConfig):
             resolved.append(item)
-        elif isinstance(item, str) and item in PAPER_CONFIGS:
-            resolved.append(PAPER_CONFIGS[item])
+        elif isinstance(item, str) and item in KNOWN_CONFIGS:
+            resolved.append(KNOWN_CONFIGS[item])
         else:
             raise ValueError(
-                f"configs: unknown config {item!r}; known: {', '.join(PAPER_CONFIGS)}"
+                f"configs: unknown config {item!r}; known: {', '.join(KNOWN_CONFIGS)}"
             )
     names = [c.name for c in resolved]
     if len(set(names)) != len(names):

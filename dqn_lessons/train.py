@@ -13,7 +13,8 @@ Rules (the paper's public code, see DESIGN.md):
   episodes or ``max_steps`` environment steps, whichever comes first, and an episode cut short
   by ``max_steps`` is not counted; with ``score_below_epsilon`` set, only episodes that begin
   once the base ε is that low count toward ``episodes`` (lesson 08's protocol);
-* the weighted cluster memories are given the agent's current state when sampling.
+* the weighted cluster memories are given the agent's current state when sampling;
+  prioritized replay gets the batch's new TD errors as priorities after each learning step.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from .agent import DQNAgent, torch_threads
 from .config import DQNConfig
 from .envs import make_cartpole
 from .exploration import EpsilonGreedy, ModifiedEpsilonGreedy
-from .memory import ClusterMemory, QuantileMemory, ReplayMemory
+from .memory import ClusterMemory, PrioritizedMemory, QuantileMemory, ReplayMemory
 from .seeding import as_generator, child_seed
 
 __all__ = ["TrainResult", "Transitions", "EpisodeLog", "train", "build_memory", "build_exploration"]
@@ -97,6 +98,11 @@ def build_memory(config: DQNConfig, state_dim: int, rng: np.random.Generator):
     """The replay memory the config asks for, drawing from ``rng``."""
     if config.memory == "uniform":
         return ReplayMemory(config.memory_size, state_dim, seed=rng)
+    if config.memory == "prioritized":
+        return PrioritizedMemory(
+            config.memory_size, state_dim, alpha=config.per_alpha, beta=config.per_beta,
+            beta_steps=config.per_beta_steps, seed=rng,
+        )
     if config.memory == "quantile":
         return QuantileMemory(
             config.memory_size, state_dim, seed=rng, binning=config.quantile_binning
@@ -223,6 +229,7 @@ def _train(config: DQNConfig, progress: bool, record_transitions: bool) -> Train
     memory = build_memory(config, state_dim, rng)
     exploration = build_exploration(config)
     wants_state = config.memory == "cluster" and config.weighting != "uniform"
+    prioritized = config.memory == "prioritized"
     max_steps = config.max_steps if config.max_steps is not None else np.inf
 
     log = EpisodeLog(config)
@@ -255,6 +262,8 @@ def _train(config: DQNConfig, progress: bool, record_transitions: bool) -> Train
                 batch = memory.sample(config.batch_size, state=next_state if wants_state else None)
                 loss_sum += agent.learn(batch)
                 loss_count += 1
+                if prioritized:  # the new TD errors become the sampled transitions' priorities
+                    memory.update_priorities(batch.indices, agent.last_td_errors)
             state = next_state
             done = terminated or truncated
         if not done:

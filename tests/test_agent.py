@@ -105,3 +105,20 @@ def test_torch_threads_restores_setting():
     with torch_threads(1):
         assert torch.get_num_threads() == 1
     assert torch.get_num_threads() == before
+
+
+def test_importance_weights_weight_the_squared_errors():
+    agent = DQNAgent(4, 2, DQNConfig(), np.random.default_rng(0))
+    batch = make_batch(np.random.default_rng(3))
+    weights = np.linspace(0.1, 1.0, 64).astype(np.float32)
+    net = copy.deepcopy(agent.online)
+    s, s2 = torch.from_numpy(batch.states), torch.from_numpy(batch.next_states)
+    with torch.no_grad():
+        y = torch.from_numpy(batch.rewards) + 0.95 * (
+            1 - torch.from_numpy(batch.terminated)
+        ) * net(s2).max(1).values
+    q = net(s).gather(1, torch.from_numpy(batch.actions).unsqueeze(1)).squeeze(1)
+    expected = torch.mean(torch.from_numpy(weights) * (q - y) ** 2)
+    loss = agent.learn(batch._replace(weights=weights))
+    assert loss == pytest.approx(float(expected.detach()), rel=1e-5)
+    np.testing.assert_allclose(agent.last_td_errors, (q - y).detach().numpy(), rtol=1e-5)

@@ -6,7 +6,7 @@ import torch
 
 from dqn_lessons.agent import DQNAgent
 from dqn_lessons.batched import BatchedQNetwork, _BatchedLearner, train_many
-from dqn_lessons.config import PAPER_CONFIGS, DQNConfig
+from dqn_lessons.config import BEYOND_CONFIGS, PAPER_CONFIGS, DQNConfig
 from dqn_lessons.memory import Batch
 
 TINY = dict(episodes=10**6, max_steps=1500, learning_starts=200, memory_size=400)
@@ -47,17 +47,13 @@ def test_batched_learning_steps_equal_separate_steps(config):
     for _ in range(3):  # several steps: Adam's moments and the target copy are exercised too
         batches = [random_batch(rng) for _ in seeds]
         expected = [agent.learn(b) for agent, b in zip(singles, batches, strict=True)]
-        losses = learner.learn(*stacked(batches))
+        losses = learner.learn(batches)
         np.testing.assert_allclose(losses, expected, rtol=1e-5)
     for i, agent in enumerate(singles):
         copy = DQNAgent(4, 2, config, np.random.default_rng(100))
         learner.online.copy_into(i, copy.online)
         for pa, pb in zip(agent.online.parameters(), copy.online.parameters(), strict=True):
             torch.testing.assert_close(pa, pb, rtol=1e-5, atol=1e-6)
-
-
-def stacked(batches):
-    return [np.stack(arrays) for arrays in zip(*batches, strict=True)]
 
 
 @pytest.mark.parametrize("target_update", [0, 2])
@@ -70,12 +66,12 @@ def test_dropping_finished_seeds_changes_nothing_for_the_others(target_update):
     batches = [random_batch(rng) for _ in range(3)]
     for agent, b in zip(singles, batches, strict=True):
         agent.learn(b)
-    learner.learn(*stacked(batches))
+    learner.learn(batches)
     learner.keep([0, 2])  # seed 1 finished
     for _ in range(3):
         batches = [random_batch(rng) for _ in range(2)]
         expected = [singles[0].learn(batches[0]), singles[2].learn(batches[1])]
-        np.testing.assert_allclose(learner.learn(*stacked(batches)), expected, rtol=1e-5)
+        np.testing.assert_allclose(learner.learn(batches), expected, rtol=1e-5)
     for slice_index, agent in ((0, singles[0]), (1, singles[2])):
         copy = DQNAgent(4, 2, config, np.random.default_rng(100))
         learner.online.copy_into(slice_index, copy.online)
@@ -115,9 +111,10 @@ def test_first_steps_match_single_agent_train():
         np.testing.assert_array_equal(result.scores, single.scores)
 
 
-@pytest.mark.parametrize("name", ["cl1", "modE", "quant", "rec8"])
+@pytest.mark.parametrize("name", ["cl1", "modE", "quant", "rec8", "per", "norm8_double"])
 def test_paper_configs_run_batched(name):
-    results = train_many(replace(PAPER_CONFIGS[name], **TINY), [0, 1], progress=False)
+    config = {**PAPER_CONFIGS, **BEYOND_CONFIGS}[name]
+    results = train_many(replace(config, **TINY), [0, 1], progress=False)
     for r in results:
         assert r.steps == 1500 and len(r.scores) >= 1
         assert np.isfinite(r.losses[r.learning_started :]).all()
@@ -145,3 +142,18 @@ def test_batched_plain_dqn_learns():
     for r in results:
         late = r.scores[len(r.scores) // 2 :]
         assert late.mean() >= 100, f"seed {r.config.seed}: {late.mean():.0f}"
+
+
+def test_batched_weighted_steps_equal_separate_weighted_steps():
+    config = DQNConfig()
+    singles = [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(2)]
+    learner = _BatchedLearner([DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(2)],
+                              config)
+    rng = np.random.default_rng(5)
+    batches = [random_batch(rng)._replace(weights=rng.random(64).astype(np.float32))
+               for _ in range(2)]
+    expected = [agent.learn(b) for agent, b in zip(singles, batches, strict=True)]
+    np.testing.assert_allclose(learner.learn(batches), expected, rtol=1e-5)
+    for i, agent in enumerate(singles):
+        np.testing.assert_allclose(learner.last_td_errors[i], agent.last_td_errors, rtol=1e-4,
+                                   atol=1e-5)

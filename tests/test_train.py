@@ -3,7 +3,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dqn_lessons.config import PAPER_CONFIGS, DQNConfig
+from dqn_lessons.config import BEYOND_CONFIGS, PAPER_CONFIGS, DQNConfig
 from dqn_lessons.train import build_exploration, build_memory, train
 
 TINY = dict(episodes=10**6, max_steps=1500, learning_starts=200, memory_size=400)
@@ -19,9 +19,9 @@ def test_same_config_and_seed_give_identical_runs():
     assert not np.array_equal(a.scores, other.scores)
 
 
-@pytest.mark.parametrize("name", sorted(PAPER_CONFIGS))
+@pytest.mark.parametrize("name", sorted(PAPER_CONFIGS) + sorted(BEYOND_CONFIGS))
 def test_every_paper_config_runs_in_quick_mode(name):
-    config = replace(PAPER_CONFIGS[name], **TINY)
+    config = replace({**PAPER_CONFIGS, **BEYOND_CONFIGS}[name], **TINY)
     result = train(config, progress=False)
     assert result.steps == 1500
     assert len(result.scores) == len(result.epsilons) == len(result.losses) >= 1
@@ -113,3 +113,12 @@ def test_scoring_never_begins_when_budget_too_small():
     config = replace(PAPER_CONFIGS["cl1"], max_steps=500, score_below_epsilon=0.011)
     result = train(config, progress=False)
     assert result.scoring_started == -1 and result.steps == 500
+
+
+def test_prioritized_replay_updates_priorities_from_td_errors():
+    result = train(replace(BEYOND_CONFIGS["per"], **TINY), progress=False)
+    memory = result.memory
+    priorities = memory.priorities
+    # new transitions enter at the max priority; learned ones carry (|δ| + ε)^α: they differ
+    assert len(np.unique(np.round(priorities, 6))) > 10
+    assert memory.beta > BEYOND_CONFIGS["per"].per_beta
