@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
-from dataclasses import replace
+import warnings
 from pathlib import Path
 
 from .config import PAPER_CONFIGS
@@ -130,7 +130,9 @@ def _report(args) -> int:
     from .report import write_report
 
     try:
-        results = load_results(args.results)
+        with warnings.catch_warnings():  # unreadable files are printed below, by name
+            warnings.simplefilter("ignore")
+            results = load_results(args.results)
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -151,12 +153,12 @@ def _report(args) -> int:
 
 
 def _train_one(args, command: str) -> int:
+    from .batched import train_many
     from .experiments import protocol_config, quick_config, save_result
-    from .train import train
 
     prepare = quick_config if args.quick else protocol_config
-    config = replace(prepare(KNOWN_CONFIGS[args.config]), seed=args.seed)
-    result = train(config, progress=True)
+    # the grid's engine, so that this run equals the grid's run of the same config and seed
+    result = train_many(prepare(KNOWN_CONFIGS[args.config]), [args.seed], progress=True)[0]
     scored = result.scores[result.scoring_started :] if result.scoring_started >= 0 else []
     if len(scored) == 0:
         print(f"{args.config} seed {args.seed}: no scored episode within {result.steps} steps")

@@ -367,16 +367,15 @@ def _check_seeds(seeds: Iterable[int]) -> list[int]:
 def _run_group(config: DQNConfig, seeds: Sequence[int], meta: dict) -> list[dict]:
     """Train ``config`` for ``seeds`` (in one process) and return their JSON-ready records.
 
-    Top-level, so that process pools and Dask can pickle it. One seed runs through the plain
-    ``train``; several run in lockstep through ``train_many``.
+    Top-level, so that process pools and Dask can pickle it. Always ``train_many``, even for
+    one seed: its seeds are independent slices, so a run's numbers do not depend on which
+    other seeds shared its task (a resumed grid redoes a run exactly). The single-agent
+    ``train`` rounds differently (one stacked forward instead of batched products) and would
+    give another, equally valid, run.
     """
     from .batched import train_many
-    from .train import train
 
-    if len(seeds) == 1:
-        results = [train(replace(config, seed=seeds[0]), progress=False)]
-    else:
-        results = train_many(config, seeds, progress=False)
+    results = train_many(config, seeds, progress=False)
     created = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     return [_result_record(r, {**meta, "created": created}) for r in results]
 

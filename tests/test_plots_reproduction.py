@@ -62,16 +62,30 @@ def verdicts(rows) -> list[str]:
 
 def test_every_claim_holds_when_the_paper_is_right_by_a_wide_margin():
     rows = rows_for(
-        {"cl1": 240, "modE": 200, "quant": 210, "rec4": 200, "rec8": 270, "norm4": 265,
-         "norm8": 320}
+        {
+            "cl1": 240,
+            "modE": 200,
+            "quant": 210,
+            "rec4": 200,
+            "rec8": 270,
+            "norm4": 265,
+            "norm8": 320,
+        }
     )
     assert verdicts(rows) == [HOLDS] * 4
 
 
 def test_every_claim_fails_when_the_data_say_the_opposite():
     rows = rows_for(
-        {"cl1": 240, "modE": 300, "quant": 290, "rec4": 300, "rec8": 200, "norm4": 260,
-         "norm8": 150}
+        {
+            "cl1": 240,
+            "modE": 300,
+            "quant": 290,
+            "rec4": 300,
+            "rec8": 200,
+            "norm4": 260,
+            "norm8": 150,
+        }
     )
     assert verdicts(rows) == [DOES_NOT_HOLD] * 4
 
@@ -98,7 +112,7 @@ def test_missing_configs_are_not_tested_or_at_best_unclear():
     # norm8 clearly beats cl1, but rec8 and norm4 were never run: not established.
     assert beat.verdict == CANNOT_TELL and "no runs of norm4, rec8" in beat.evidence
     assert best.verdict == CANNOT_TELL
-    assert "highest mean: norm8" in best.evidence
+    assert "norm8 has the highest mean" in best.evidence
 
 
 def test_evidence_prints_the_numbers():
@@ -169,10 +183,18 @@ def fake_run(name: str, seed: int, level: float, seconds: float = 10.0, created=
     rng = np.random.default_rng(seed)
     scores = np.concatenate([rng.integers(10, 30, 20), rng.normal(level, 20, 60).astype(int)])
     return Run(
-        name=name, seed=seed, config=replace(PAPER_CONFIGS.get(name, PAPER_CONFIGS["cl1"]), seed=seed),
-        scores=scores, epsilons=np.zeros(scores.size), losses=np.zeros(scores.size),
-        steps=int(scores.sum()), seconds=seconds, learning_started=5, scoring_started=20,
-        complete=seed != 2, meta={"created": created},
+        name=name,
+        seed=seed,
+        config=replace(PAPER_CONFIGS.get(name, PAPER_CONFIGS["cl1"]), seed=seed),
+        scores=scores,
+        epsilons=np.zeros(scores.size),
+        losses=np.zeros(scores.size),
+        steps=int(scores.sum()),
+        seconds=seconds,
+        learning_started=5,
+        scoring_started=20,
+        complete=seed != 2,
+        meta={"created": created},
     )
 
 
@@ -235,6 +257,10 @@ def test_plot_live_run_marks_the_live_score(results):
         plot_live_run(scores, 1.0, " ")
     with pytest.raises(ValueError, match="order"):
         plot_live_run(scores, 1.0, "live", order=["quant"])
+    with pytest.raises(ValueError, match="reference"):
+        plot_live_run(scores, 1.0, "live", reference="")
+    quick = plot_live_run(scores, 1.0, "live", reference="quick-grid")
+    assert "quick-grid runs" in quick.axes[0].get_title()
 
 
 def test_live_config_and_its_bad_input():

@@ -309,9 +309,9 @@ def _reason(comparison: Comparison, supports: str) -> str:
 def _evidence(
     comparisons: Sequence[Comparison], supports: Sequence[str], missing: Sequence[str]
 ) -> str:
-    lines = [f"  - {c}: {_reason(c, s)}" for c, s in zip(comparisons, supports, strict=True)]
+    lines = [f"   - {c}: {_reason(c, s)}" for c, s in zip(comparisons, supports, strict=True)]
     if missing:
-        lines.append(f"  - no runs of {', '.join(missing)}: those comparisons are not made")
+        lines.append(f"   - no runs of {', '.join(missing)}: those comparisons are not made")
     return "\n".join(lines)
 
 
@@ -368,7 +368,12 @@ def paper_claims(
     best = judge(1, "norm8 has the best average score", [("norm8", o) for o in others], "better")
     if "norm8" in scores:
         top = max(scores, key=lambda name: scores[name].mean())
-        note = f"  - highest mean: {top} ({scores[top].mean():.1f}); norm8: {scores['norm8'].mean():.1f}"
+        note = (
+            f"   - norm8 has the highest mean ({scores['norm8'].mean():.1f})"
+            if top == "norm8"
+            else f"   - highest mean: {top} ({scores[top].mean():.1f}); "
+            f"norm8: {scores['norm8'].mean():.1f}"
+        )
         best = replace(best, evidence=note + ("\n" + best.evidence if best.evidence else ""))
     return [
         best,
@@ -656,6 +661,7 @@ def plot_live_run(
     score: float,
     label: str,
     order: Sequence[str] | None = None,
+    reference: str = "shipped",
 ) -> Figure:
     """The shipped runs' scores per config, with a live run's score marked across them.
 
@@ -665,13 +671,15 @@ def plot_live_run(
         label: says what the live run is and how its budget differs, e.g.
             ``"live k=8 normalised: 3000 steps (short budget, not comparable)"``.
         order: the configs to draw (default: all, in the paper's order first).
+        reference: names the runs of ``run_scores`` in the legend and title, e.g.
+            ``"shipped"`` or ``"quick-grid"``.
 
     Returns:
         The Figure.
 
     Raises:
-        ValueError: for empty ``run_scores``, a non-finite ``score``, an empty ``label`` or an
-            ``order`` naming an unknown config.
+        ValueError: for empty ``run_scores``, a non-finite ``score``, an empty ``label`` or
+            ``reference``, or an ``order`` naming an unknown config.
     """
     if not isinstance(run_scores, Mapping) or not run_scores:
         raise ValueError("run_scores must be a non-empty mapping {config: run scores}")
@@ -683,6 +691,8 @@ def plot_live_run(
         raise ValueError(f"score must be a finite number, got {score!r}")
     if not isinstance(label, str) or not label.strip():
         raise ValueError("label must say what the live run is, got an empty label")
+    if not isinstance(reference, str) or not reference.strip():
+        raise ValueError(f"reference must name the runs compared with, got {reference!r}")
     if order is None:
         order = [n for n in PAPER_ORDER if n in run_scores]
         order += [n for n in run_scores if n not in order]
@@ -706,7 +716,7 @@ def plot_live_run(
             s=22,
             color=colour,
             alpha=0.8,
-            label="one shipped run (seed)" if i == 0 else None,
+            label=f"one {reference} run (seed)" if i == 0 else None,
         )
         ax.hlines(
             values.mean(),
@@ -714,7 +724,7 @@ def plot_live_run(
             i + 0.3,
             color="black",
             lw=2,
-            label="mean of the shipped runs" if i == 0 else None,
+            label=f"mean of the {reference} runs" if i == 0 else None,
         )
     ax.axhline(score, color="crimson", ls="--", lw=2, label=f"{label}: {score:.1f}")
     ax.set_xticks(np.arange(len(order)), order)
@@ -723,7 +733,7 @@ def plot_live_run(
     ax.set_ylim(bottom=0)
     low, high = min(counts), max(counts)
     seeds = f"{low}" if low == high else f"{low}–{high}"
-    ax.set_title(f"The live run beside the shipped runs ({seeds} seeds per config)")
+    ax.set_title(f"The live run beside the {reference} runs ({seeds} seeds per config)")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2, fontsize=8)
     return fig
 
