@@ -30,7 +30,7 @@ from tqdm.auto import tqdm
 from .agent import DQNAgent, torch_threads
 from .config import DQNConfig
 from .envs import make_cartpole
-from .seeding import as_generator, child_seed
+from .seeding import as_generator, check_seeds, child_seed
 from .train import EpisodeLog, TrainResult, build_exploration, build_memory
 
 __all__ = ["BatchedQNetwork", "train_many"]
@@ -194,18 +194,6 @@ class _Run:
         return self.log.result(self.steps, self.seconds, self.agent, self.memory)
 
 
-def _check_seeds(seeds) -> list[int]:
-    seeds = list(seeds)
-    if not seeds:
-        raise ValueError("seeds must be a non-empty sequence of ints >= 0")
-    for seed in seeds:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seeds must be ints >= 0, got {seed!r}")
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct, got {seeds}")
-    return [int(s) for s in seeds]
-
-
 def train_many(
     config: DQNConfig, seeds: Sequence[int], progress: bool = True, threads: int | None = 1
 ) -> list[TrainResult]:
@@ -233,7 +221,7 @@ def train_many(
     """
     if not isinstance(config, DQNConfig):
         raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
-    seeds = _check_seeds(seeds)
+    seeds = check_seeds(seeds)
     with torch_threads(threads):
         return _train_many(config, seeds, progress)
 

@@ -41,6 +41,7 @@ from tqdm.auto import tqdm
 
 from . import __version__
 from .config import BEYOND_CONFIGS, PAPER_CONFIGS, DQNConfig
+from .seeding import check_seeds
 
 KNOWN_CONFIGS = {**PAPER_CONFIGS, **BEYOND_CONFIGS}
 """Every config the runner knows by name: Table 1's seven and lesson 09's."""
@@ -352,18 +353,6 @@ def resolve_configs(configs: Iterable[str | DQNConfig] | Mapping[str, DQNConfig]
     return resolved
 
 
-def _check_seeds(seeds: Iterable[int]) -> list[int]:
-    seeds = list(seeds)
-    if not seeds:
-        raise ValueError("seeds must hold at least one seed")
-    for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
-            raise ValueError(f"seeds must be ints >= 0, got {s!r}")
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct, got {seeds}")
-    return [int(s) for s in seeds]
-
-
 def _run_group(config: DQNConfig, seeds: Sequence[int], meta: dict) -> list[dict]:
     """Train ``config`` for ``seeds`` (in one process) and return their JSON-ready records.
 
@@ -419,7 +408,7 @@ def run_grid(
         The paths of all requested runs' files (existing and new), in (config, seed) order.
     """
     configs = resolve_configs(configs)
-    seeds = _check_seeds(seeds)
+    seeds = check_seeds(seeds)
     if isinstance(seeds_per_task, bool) or not isinstance(seeds_per_task, int) or seeds_per_task < 1:
         raise ValueError(f"seeds_per_task must be an int >= 1, got {seeds_per_task!r}")
     out_dir = Path(out_dir)

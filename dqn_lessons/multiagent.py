@@ -1,0 +1,262 @@
+"""Several DQN agents in lockstep, with private replay memories or one memory they share.
+
+The paper closes (§V, Fig. 10) by suggesting that its "dynamic memory structure could be also
+expanded in a Multiagent system". Its text says little more, so lesson 09 tests one concrete
+reading of the idea: **agents that pool their experience**. Each agent has its own
+environment, random generator, ε schedule and network; they differ only in where their
+transitions go and where their batches come from:
+
+``memory="private"``
+    every agent keeps its own memory of ``config.memory_size`` transitions, exactly as in
+    :func:`dqn_lessons.train.train` (an agent trained here gives the same scores as ``train``
+    with the same config and seed);
+``memory="shared"``
+    all agents write into one memory of ``n_agents × config.memory_size`` transitions (a
+    :class:`~dqn_lessons.memory.ReplayMemory`, a :class:`~dqn_lessons.memory.ClusterMemory`,
+    … whatever ``config.memory`` asks for) and each agent samples its own batches from it.
+
+The agents take turns, one environment step each per round, in the order of ``seeds``: agent
+0 acts, stores and learns, then agent 1, and so on. An agent whose budget is spent drops out;
+the others go on. Learning begins for an agent once the memory it samples from holds
+``learning_starts`` transitions per agent writing into it (``learning_starts`` for a private
+memory, ``n_agents × learning_starts`` for the shared one), so both modes start learning after
+the same number of environment steps.
+
+Randomness: agent ``i`` draws everything from ``numpy.random.default_rng(seeds[i])`` in the
+order :func:`~dqn_lessons.train.train` does; the shared memory draws from its own generator,
+``numpy.random.default_rng(numpy.random.SeedSequence(seeds))`` (so it depends on the seeds
+*and their order*). The same config and seeds give the same runs.
+
+>>> from dataclasses import replace
+>>> from dqn_lessons.config import PAPER_CONFIGS
+>>> tiny = replace(PAPER_CONFIGS["cl1"], episodes=10**6, max_steps=300, learning_starts=64)
+>>> results = train_shared(tiny, seeds=[0, 1], memory="shared", progress=False)
+>>> [r.steps for r in results], results[0].memory is results[1].memory
+([300, 300], True)
+>>> len(results[0].memory), results[0].memory.capacity
+(600, 4000)
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from .agent import DQNAgent, torch_threads
+from .config import DQNConfig
+from .envs import make_cartpole
+from .plots.training import feature_coverage, memory_states
+from .seeding import as_generator, child_seed
+from .train import EpisodeLog, TrainResult, _stack_transitions, build_exploration, build_memory
+
+__all__ = ["MEMORY_MODES", "agent_scores", "memory_coverage", "shared_memory_seed", "train_shared"]
+
+MEMORY_MODES = ("private", "shared")
+"""Where the agents' transitions go: one memory each, or one memory for all."""
+
+
+def _check_seeds(seeds) -> list[int]:
+    if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Sequence):
+        raise ValueError(f"seeds must be a list of distinct ints >= 0, got {seeds!r}")
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("seeds must hold at least one seed (one agent per seed), got []")
+    for seed in seeds:
+        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+            raise ValueError(f"seeds must be ints >= 0, got {seed!r}")
+        if seed < 0:
+            raise ValueError(f"seeds must be ints >= 0, got {seed}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct (one agent per seed), got {seeds}")
+    return [int(s) for s in seeds]
+
+
+def shared_memory_seed(seeds: Sequence[int]) -> np.random.Generator:
+    """The generator of the shared memory: ``default_rng(SeedSequence(seeds))``.
+
+    >>> a, b = shared_memory_seed([0, 1]), shared_memory_seed([0, 1])
+    >>> int(a.integers(1000)) == int(b.integers(1000))
+    True
+    """
+    return np.random.default_rng(np.random.SeedSequence(_check_seeds(seeds)))
+
+
+@dataclass
+class _Agent:
+    """One agent's state during the lockstep loop (everything :func:`train` keeps in locals)."""
+
+    config: DQNConfig
+    rng: np.random.Generator
+    env: object
+    agent: DQNAgent
+    memory: object
+    exploration: object
+    log: EpisodeLog
+    state: np.ndarray
+    steps: int = 0
+    steps_in_episode: int = 0
+    loss_sum: float = 0.0
+    loss_count: int = 0
+    epsilon: float = 1.0
+    seconds: float = 0.0
+    recorded: list = field(default_factory=list)
+
+    def active(self, max_steps: float) -> bool:
+        return not self.log.finished and self.steps < max_steps
+
+
+def train_shared(
+    config: DQNConfig,
+    seeds: Sequence[int],
+    memory: str = "private",
+    progress: bool = True,
+    record_transitions: bool = False,
+    threads: int | None = 1,
+) -> list[TrainResult]:
+    """Train one agent per seed in lockstep, with private memories or one shared memory.
+
+    Args:
+        config: the run of each agent (its ``seed`` is replaced by each of ``seeds``); its
+            ``episodes``, ``max_steps`` and ``score_below_epsilon`` are each agent's budget.
+        seeds: distinct ints >= 0, one agent each, in turn order.
+        memory: ``"private"`` or ``"shared"`` (see the module docstring).
+        progress: a ``tqdm.auto`` bar over the agents' scored episodes.
+        record_transitions: keep every agent's transitions (``TrainResult.transitions``), for
+            :func:`memory_coverage`.
+        threads: torch threads during the run (see :func:`dqn_lessons.train.train`).
+
+    Returns:
+        One :class:`~dqn_lessons.train.TrainResult` per seed, in the order of ``seeds``. Its
+        ``memory`` is the memory that agent sampled from: in shared mode the same object for
+        every agent.
+
+    Raises:
+        ValueError: naming ``config``, ``seeds`` or ``memory`` for a bad value.
+    """
+    if not isinstance(config, DQNConfig):
+        raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
+    if memory not in MEMORY_MODES:
+        raise ValueError(f"memory must be one of {MEMORY_MODES}, got {memory!r}")
+    seeds = _check_seeds(seeds)
+    with torch_threads(threads):
+        return _train_shared(config, seeds, memory == "shared", progress, record_transitions)
+
+
+def _train_shared(
+    config: DQNConfig, seeds: list[int], shared: bool, progress: bool, record: bool
+) -> list[TrainResult]:
+    n_agents = len(seeds)
+    probe = make_cartpole(config.max_episode_steps, config.final_reward)
+    state_dim, n_actions = probe.observation_space.shape[0], int(probe.action_space.n)
+    probe.close()
+    shared_memory = None
+    if shared:  # n_agents times the room, drawing from a generator of its own
+        pooled = replace(config, memory_size=n_agents * config.memory_size)
+        shared_memory = build_memory(pooled, state_dim, shared_memory_seed(seeds))
+
+    agents: list[_Agent] = []
+    for seed in seeds:  # the same order of draws as train(), so private mode reproduces it
+        own = replace(config, seed=seed)
+        rng = as_generator(seed)
+        env = make_cartpole(own.max_episode_steps, own.final_reward)
+        agent = DQNAgent(state_dim, n_actions, own, rng)
+        agent_memory = shared_memory if shared else build_memory(own, state_dim, rng)
+        exploration = build_exploration(own)
+        state, _ = env.reset(seed=child_seed(rng))
+        agents.append(
+            _Agent(own, rng, env, agent, agent_memory, exploration, EpisodeLog(own), state)
+        )
+        agents[-1].log.begin_episode(exploration.base_epsilon)
+
+    learn_after = config.learning_starts * (n_agents if shared else 1)
+    wants_state = config.memory == "cluster" and config.weighting != "uniform"
+    prioritized = config.memory == "prioritized"
+    max_steps = config.max_steps if config.max_steps is not None else np.inf
+    bar = tqdm(
+        total=n_agents * config.episodes, desc=f"{config.name} ({'shared' if shared else 'private'})",
+        disable=not progress, unit="episode",
+    )
+    while any(a.active(max_steps) for a in agents):
+        for a in agents:  # one environment step per agent per round, in seed order
+            if not a.active(max_steps):
+                continue
+            started = time.perf_counter()
+            learning = len(a.memory) >= learn_after
+            # 1. act (random until learning starts)
+            if learning:
+                a.epsilon = a.exploration.step(a.steps_in_episode)
+            action = a.agent.act(a.state, a.epsilon)
+            # 2. step this agent's own environment
+            next_state, reward, terminated, truncated, _ = a.env.step(action)
+            if record:
+                a.recorded.append((a.state, action, reward, next_state, terminated))
+            # 3. store, in the agent's own memory or the shared one
+            a.memory.add(a.state, action, reward, next_state, terminated)
+            a.steps += 1
+            a.steps_in_episode += 1
+            # 4. sample this agent's own batch and learn
+            if learning and a.steps % config.train_every == 0:
+                batch = a.memory.sample(config.batch_size, state=next_state if wants_state else None)
+                a.loss_sum += a.agent.learn(batch)
+                a.loss_count += 1
+                if prioritized:
+                    a.memory.update_priorities(batch.indices, a.agent.last_td_errors)
+            a.state = next_state
+            # 5. the episode is over: log it and begin the next one
+            if terminated or truncated:
+                a.exploration.end_episode(a.steps_in_episode)
+                a.log.end_episode(a.steps_in_episode, a.epsilon, a.loss_sum, a.loss_count)
+                a.steps_in_episode, a.loss_sum, a.loss_count, a.epsilon = 0, 0.0, 0, 1.0
+                a.state, _ = a.env.reset()
+                if not a.log.finished:
+                    a.log.begin_episode(a.exploration.base_epsilon)
+            a.seconds += time.perf_counter() - started
+        bar.update(sum(a.log.scored for a in agents) - bar.n)
+    bar.close()
+
+    results = []
+    for a in agents:
+        a.env.close()
+        transitions = _stack_transitions(a.recorded, state_dim) if record else None
+        results.append(a.log.result(a.steps, a.seconds, a.agent, a.memory, transitions))
+    return results
+
+
+def agent_scores(results: Sequence[TrainResult]) -> np.ndarray:
+    """(n_agents,) float64: each agent's score, the mean of its scored episodes (NaN if none).
+
+    >>> from types import SimpleNamespace
+    >>> runs = [SimpleNamespace(scores=np.array([5, 10, 20]), scoring_started=1),
+    ...         SimpleNamespace(scores=np.array([3]), scoring_started=-1)]
+    >>> agent_scores(runs).tolist()
+    [15.0, nan]
+    """
+    scores = []
+    for result in results:
+        scored = result.scores[result.scoring_started :] if result.scoring_started >= 0 else []
+        scores.append(float(np.mean(scored)) if len(scored) else np.nan)
+    return np.array(scores, dtype=np.float64)
+
+
+def memory_coverage(results: Sequence[TrainResult]) -> np.ndarray:
+    """(n_agents, d) float64: how much of the agents' joint experience each memory still spans.
+
+    For each agent, :func:`~dqn_lessons.plots.training.feature_coverage` of the states in the
+    memory it samples from (at the end of the run) against the states visited by *all*
+    agents: 1 means the memory still holds the extremes any agent has seen, per feature. In
+    shared mode every row is the same memory.
+
+    Raises:
+        ValueError: if the runs were made without ``record_transitions=True``.
+    """
+    if not results or any(r.transitions is None for r in results):
+        raise ValueError(
+            "results must come from train_shared(..., record_transitions=True) "
+            "(the visited states are needed)"
+        )
+    visited = np.concatenate([r.visited_states for r in results])
+    return np.stack([feature_coverage(memory_states(r.memory), visited) for r in results])

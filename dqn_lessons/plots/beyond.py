@@ -1,0 +1,258 @@
+"""Lesson 09's figures and helpers: the sum tree checked, overestimation, and the multi-agent run.
+
+- :func:`sumtree_frequencies` / :func:`plot_sampling_check`: draw from a
+  :class:`~dqn_lessons.memory.SumTree` many times and set the observed frequencies beside
+  ``P(i) = p_i / Σ p``;
+- :func:`max_bias` / :func:`plot_overestimation`: the upward bias of ``max_a`` over noisy
+  estimates, and the double estimator that removes it (the idea behind Double DQN);
+- :func:`plot_multiagent`: per-agent scores and memory coverage of lesson 09's multi-agent
+  experiment (:mod:`dqn_lessons.multiagent`);
+- :func:`section_results` and :func:`common_seeds`: which runs a section of the lesson reads.
+
+Every plotting function returns a ``Figure`` and never calls ``plt.show()``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+from dqn_lessons.memory import SumTree
+from dqn_lessons.seeding import SeedLike, as_generator
+
+from .training import CARTPOLE_FEATURES
+
+__all__ = [
+    "common_seeds",
+    "describe_difference",
+    "max_bias",
+    "plot_multiagent",
+    "plot_overestimation",
+    "plot_sampling_check",
+    "section_results",
+    "sumtree_frequencies",
+]
+
+
+def sumtree_frequencies(
+    tree: SumTree, draws: int = 100_000, seed: SeedLike = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sample ``tree`` ``draws`` times (uniform prefix sums in ``[0, total)``) and count.
+
+    Args:
+        tree: a sum tree with a positive total.
+        draws: the number of draws, an int >= 1.
+        seed: the generator of the prefix sums.
+
+    Returns:
+        ``(expected, observed)``, each ``(capacity,)`` float64: ``value_i / total`` and the
+        share of draws that landed on ``i``.
+
+    >>> tree = SumTree(4)
+    >>> tree.update_many(np.arange(4), np.array([1.0, 0.0, 3.0, 4.0]))
+    >>> expected, observed = sumtree_frequencies(tree, draws=20_000)
+    >>> expected.tolist(), bool(np.abs(observed - expected).max() < 0.02), float(observed[1])
+    ([0.125, 0.0, 0.375, 0.5], True, 0.0)
+    """
+    if not isinstance(tree, SumTree):
+        raise ValueError(f"tree must be a SumTree, got {type(tree).__name__}")
+    if isinstance(draws, bool) or not isinstance(draws, (int, np.integer)) or draws < 1:
+        raise ValueError(f"draws must be an int >= 1, got {draws!r}")
+    if not tree.total > 0:
+        raise ValueError(f"tree must have a positive total, got {tree.total}")
+    rng = as_generator(seed)
+    found = tree.find(rng.random(int(draws)) * tree.total)
+    observed = np.bincount(found, minlength=tree.capacity) / draws
+    return tree.values / tree.total, observed
+
+
+def plot_sampling_check(expected, observed, draws: int | None = None) -> Figure:
+    """Bars of ``P(i)`` beside the observed sampling frequency of every leaf."""
+    expected, observed = np.asarray(expected, float), np.asarray(observed, float)
+    if expected.ndim != 1 or expected.shape != observed.shape:
+        raise ValueError(
+            f"expected and observed must be 1-D of one shape, got {expected.shape} and "
+            f"{observed.shape}"
+        )
+    fig, ax = plt.subplots(figsize=(7.0, 3.8), layout="constrained")
+    x = np.arange(expected.size)
+    ax.bar(x - 0.2, expected, width=0.4, label="P(i) = p_i / Σ p (the tree's values)")
+    ax.bar(x + 0.2, observed, width=0.4, label="observed share of draws")
+    ax.set_xticks(x)
+    ax.set_xlabel("leaf i (memory slot)")
+    ax.set_ylabel("probability")
+    note = f" ({draws:,} draws)" if draws else ""
+    ax.set_title(f"Sampling through the sum tree matches P(i){note}")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def max_bias(
+    n_actions: Sequence[int] = (2, 4, 8, 16, 32),
+    noise: float = 1.0,
+    trials: int = 20_000,
+    seed: SeedLike = 0,
+) -> dict[str, np.ndarray]:
+    """The bias of two estimators of ``max_a Q(a)`` when every true ``Q(a) = 0``.
+
+    Each trial draws two independent noisy estimates ``A(a), B(a) = Q(a) + N(0, noise²)``:
+
+    * single (DQN's target): ``max_a A(a)``, which is biased upward;
+    * double (Double DQN's): ``B(argmax_a A(a))``, whose choice and valuation use independent
+      noise, so it is unbiased here.
+
+    Returns:
+        ``{"n_actions", "single", "double"}``: ``(len(n_actions),)`` arrays, the mean of each
+        estimator over the trials (the true maximum is 0, so these are the biases).
+
+    >>> bias = max_bias((1, 2), trials=50_000)
+    >>> bool(abs(bias["single"][0]) < 0.02), round(float(bias["single"][1]), 1)  # 1/√π ≈ 0.56
+    (True, 0.6)
+    """
+    counts = np.asarray(n_actions)
+    if counts.ndim != 1 or counts.size == 0 or counts.dtype.kind not in "iu" or counts.min() < 1:
+        raise ValueError(f"n_actions must be a non-empty list of ints >= 1, got {n_actions!r}")
+    if not (np.isfinite(noise) and noise > 0):
+        raise ValueError(f"noise must be a finite number > 0, got {noise!r}")
+    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
+        raise ValueError(f"trials must be an int >= 1, got {trials!r}")
+    rng = as_generator(seed)
+    single, double = [], []
+    for k in counts:
+        a = rng.normal(0.0, noise, size=(trials, int(k)))
+        b = rng.normal(0.0, noise, size=(trials, int(k)))
+        single.append(a.max(axis=1).mean())
+        double.append(b[np.arange(trials), a.argmax(axis=1)].mean())
+    return {"n_actions": counts, "single": np.array(single), "double": np.array(double)}
+
+
+def plot_overestimation(bias: Mapping[str, np.ndarray]) -> Figure:
+    """The two estimators' bias (from :func:`max_bias`) against the number of actions."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.8), layout="constrained")
+    counts = bias["n_actions"]
+    ax.plot(counts, bias["single"], "o-", label="max_a A(a)   (DQN target)")
+    ax.plot(counts, bias["double"], "s-", label="B(argmax_a A(a))   (Double DQN)")
+    ax.axhline(0.0, color="black", lw=1.0, ls="--", label="true max Q = 0")
+    ax.set_xscale("log", base=2)
+    ax.set_xticks(counts, [str(int(k)) for k in counts])
+    ax.set_xlabel("number of actions")
+    ax.set_ylabel("mean estimate of max Q (bias)")
+    ax.set_title("Max over noisy estimates is biased upward; decoupling removes it")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_multiagent(
+    scores: Mapping[str, np.ndarray],
+    coverage: Mapping[str, np.ndarray],
+    feature_names: Sequence[str] = CARTPOLE_FEATURES,
+) -> Figure:
+    """Lesson 09's multi-agent experiment: per-agent scores, and what each memory spans.
+
+    Args:
+        scores: ``{mode: (n_agents,) agent scores}`` (NaN: no scored episode, not drawn).
+        coverage: ``{mode: (n_agents, d) memory coverage}`` (:func:`memory_coverage`).
+        feature_names: the ``d`` feature labels.
+
+    Returns:
+        The Figure, two Axes: left, each agent's score as a dot and the mean as a bar; right,
+        the mean coverage per feature and mode.
+    """
+    if not scores or set(scores) != set(coverage):
+        raise ValueError("scores and coverage must be non-empty and name the same modes")
+    modes = list(scores)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12.0, 4.2), layout="constrained")
+    for i, mode in enumerate(modes):
+        values = np.asarray(scores[mode], float)
+        finite = values[np.isfinite(values)]
+        left.bar(i, finite.mean() if finite.size else 0.0, color=f"C{i}", alpha=0.35)
+        left.plot(np.full(finite.size, i), finite, "o", color=f"C{i}")
+    left.set_xticks(range(len(modes)), modes)
+    left.set_ylabel("agent score (mean steps per scored episode)")
+    n_agents = len(next(iter(scores.values())))
+    left.set_title(f"Each agent's score (dots; {n_agents} agents per mode) and the mean (bar)")
+    width = 0.8 / len(modes)
+    x = np.arange(len(feature_names))
+    for i, mode in enumerate(modes):
+        mean = np.asarray(coverage[mode], float).mean(axis=0)
+        right.bar(x + (i - (len(modes) - 1) / 2) * width, mean, width=width, color=f"C{i}",
+                  label=mode)
+    right.set_xticks(x, ["\n".join(name.rsplit(" ", 1)) for name in feature_names])
+    right.set_ylim(0, 1.05)
+    right.set_ylabel("memory range / range visited by all agents")
+    right.set_title("How much of the joint experience the memory still spans (end of run)")
+    right.legend(fontsize=8)
+    return fig
+
+
+def common_seeds(results: Mapping[str, Sequence], names: Sequence[str]) -> dict[str, list]:
+    """``{name: runs}`` for ``names``, keeping only the seeds every one of them has.
+
+    >>> from types import SimpleNamespace as R
+    >>> kept = common_seeds({"a": [R(seed=0), R(seed=1)], "b": [R(seed=1)]}, ["a", "b"])
+    >>> {name: [run.seed for run in runs] for name, runs in kept.items()}
+    {'a': [1], 'b': [1]}
+    """
+    missing = [name for name in names if name not in results]
+    if missing:
+        raise ValueError(f"names: no runs for {missing}; have {sorted(results)}")
+    shared = set.intersection(*({run.seed for run in results[name]} for name in names))
+    return {name: [run for run in results[name] if run.seed in shared] for name in names}
+
+
+def section_results(
+    shipped: Mapping[str, Sequence] | None,
+    names: Sequence[str],
+    quick_dir: str | os.PathLike,
+    seeds: Sequence[int] = (0, 1),
+    progress: bool = True,
+) -> tuple[dict[str, list], str]:
+    """The runs one section of the lesson compares, all from one budget.
+
+    If ``shipped`` holds runs of every config in ``names``, those are used. Otherwise all of
+    ``names`` run on the tiny quick budget through :func:`~dqn_lessons.experiments.run_grid`
+    (into ``quick_dir``, where earlier sections' runs are reused), so that a section never
+    sets quick runs beside full ones.
+
+    Returns:
+        ``({name: runs}, source)`` with ``source`` ``"shipped"`` or ``"quick"``.
+    """
+    from dqn_lessons.experiments import load_results, run_grid
+
+    if shipped and all(name in shipped for name in names):
+        return {name: list(shipped[name]) for name in names}, "shipped"
+    run_grid(list(names), list(seeds), quick_dir, quick=True, progress=progress)
+    loaded = load_results(quick_dir)
+    return {name: loaded[name] for name in names}, "quick"
+
+
+def describe_difference(row, baseline_runs: int | None = None) -> str:
+    """One sentence on a :func:`~dqn_lessons.stats.summarise` row's difference from its baseline.
+
+    The verdict follows the interval: clear of 0 above ("higher"), below ("lower"), or not
+    ("cannot tell"); without an interval (fewer than two runs) it says so. ``baseline_runs``
+    (the baseline's run count) is printed beside the variant's when given.
+
+    >>> from dqn_lessons.stats import summarise
+    >>> rows = summarise({"cl1": [230, 250, 240], "per": [200, 210, 205]}, n_resamples=500)
+    >>> describe_difference(rows[1], baseline_runs=3)  # doctest: +ELLIPSIS
+    'per − cl1 = -35.0 [...] (3 vs 3 runs): lower than cl1, the 95 % interval is below 0'
+    """
+    if row.difference is None:
+        raise ValueError(f"row must be compared with a baseline, got the row of {row.config!r}")
+    head = f"{row.config} − {row.baseline} = {row.difference:+.1f}"
+    ci = row.difference_ci
+    if ci is None:
+        return f"{head}: too few runs for an interval, so no verdict"
+    level = f"{row.confidence * 100:g} %"
+    runs = f"{row.n} vs {baseline_runs} runs" if baseline_runs else f"{row.n} runs"
+    body = f"{head} [{ci[0]:+.1f}, {ci[1]:+.1f}] ({runs})"
+    if ci[0] > 0:
+        return f"{body}: higher than {row.baseline}, the {level} interval is above 0"
+    if ci[1] < 0:
+        return f"{body}: lower than {row.baseline}, the {level} interval is below 0"
+    return f"{body}: cannot tell, the {level} interval includes 0"
