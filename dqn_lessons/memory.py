@@ -276,6 +276,11 @@ class ReplayMemory:
     def __len__(self) -> int:
         return self._size
 
+    @property
+    def states(self) -> np.ndarray:
+        """(len, d) float32: the stored states s, in storage order (a copy)."""
+        return self._storage.states[: self._size].copy()
+
     def add(self, state, action, reward, next_state, terminated) -> None:
         """Store one transition, overwriting the oldest when the memory is full.
 
@@ -400,6 +405,11 @@ class QuantileMemory:
 
     def __len__(self) -> int:
         return self._size
+
+    @property
+    def states(self) -> np.ndarray:
+        """(len, d) float32: the stored states s, in storage order (a copy)."""
+        return self._storage.states[: self._size].copy()
 
     @property
     def sorted_slots(self) -> np.ndarray:
@@ -738,6 +748,22 @@ class ClusterMemory:
 
     def __len__(self) -> int:
         return int(self._sizes.sum())
+
+    @property
+    def stored_slots(self) -> np.ndarray:
+        """(len,) int64: the storage slots in use, cluster by cluster (cluster 0's first)."""
+        m = self.cluster_capacity
+        return np.concatenate([c * m + np.arange(n) for c, n in enumerate(self._sizes.tolist())])
+
+    @property
+    def states(self) -> np.ndarray:
+        """(len, d) float32: the stored states s, cluster by cluster (a copy)."""
+        return self._storage.states[self.stored_slots]
+
+    @property
+    def labels(self) -> np.ndarray:
+        """(len,) int64: the cluster of each stored transition, in the order of ``states``."""
+        return np.repeat(np.arange(self.n_clusters), self._sizes)
 
     @property
     def cluster_sizes(self) -> np.ndarray:
@@ -1113,6 +1139,11 @@ class PrioritizedMemory:
 
     def __len__(self) -> int:
         return self._size
+
+    @property
+    def states(self) -> np.ndarray:
+        """(len, d) float32: the stored states s, in storage order (a copy)."""
+        return self._storage.states[: self._size].copy()
 
     @property
     def beta(self) -> float:

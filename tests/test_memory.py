@@ -915,3 +915,25 @@ def test_prioritized_batch_larger_than_memory_raises():
     with pytest.raises(ValueError, match=r"batch_size .*larger than the memory holds"):
         memory.sample(11)
     assert len(memory.sample(10).rewards) == 10
+
+
+@pytest.mark.parametrize("kind", sorted(FACTORIES))
+def test_states_are_the_stored_states(kind):
+    memory = FACTORIES[kind](12, 0)
+    added = []
+    for i in range(30):
+        state = np.full(STATE_DIM, float(i), dtype=np.float32)
+        memory.add(state, 0, float(i), state, False)
+        added.append(float(i))
+    states = memory.states
+    assert states.shape == (len(memory), STATE_DIM) and states.dtype == np.float32
+    # every stored state was added, none twice, and the newest one is always kept
+    values = states[:, 0].tolist()
+    assert set(values) <= set(added) and len(set(values)) == len(values)
+    assert 29.0 in values
+    if isinstance(memory, ClusterMemory):
+        assert np.bincount(memory.labels, minlength=memory.n_clusters).tolist() == (
+            memory.cluster_sizes.tolist()
+        )
+    else:  # a ring buffer keeps exactly the newest `capacity`
+        assert sorted(values) == added[-memory.capacity :]

@@ -278,15 +278,13 @@ def cluster_memory_from_run(
 def cluster_labels(memory: ClusterMemory) -> np.ndarray:
     """Which cluster each stored transition is in, in the order of ``memory_states(memory)``.
 
-    A :class:`~dqn_lessons.memory.ClusterMemory` keeps cluster ``c`` in its own block of slots,
-    filled from the block's start, so the stored transitions come cluster by cluster and the
-    labels follow from ``cluster_sizes`` alone.
+    The stored transitions come cluster by cluster (``ClusterMemory.states``), so this is the
+    memory's ``labels``.
 
     Returns:
         (len(memory),) int64; ``np.bincount(labels, minlength=k)`` equals ``cluster_sizes``.
     """
-    memory = _check_memory(memory)
-    return np.repeat(np.arange(memory.n_clusters), memory.cluster_sizes).astype(np.int64)
+    return _check_memory(memory).labels.astype(np.int64)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -157,10 +157,8 @@ def plot_epsilon(epsilons, ax: Axes | None = None) -> Axes:
 def memory_states(memory) -> np.ndarray:
     """The states ``s`` stored in a replay memory right now, one row per transition.
 
-    Uses a public ``memory.states`` if the memory has one; otherwise it reads the memory's
-    storage arrays (``ReplayMemory`` and ``QuantileMemory`` keep their ``len(memory)``
-    transitions in the first slots, ``ClusterMemory`` the first ``cluster_sizes[c]`` slots of
-    each cluster's block). Order is storage order, not time order.
+    Every memory of :mod:`dqn_lessons.memory` has a ``states`` property; this checks the
+    argument and returns it. Order is storage order, not time order.
 
     Args:
         memory: a memory of :mod:`dqn_lessons.memory`.
@@ -175,19 +173,9 @@ def memory_states(memory) -> np.ndarray:
     >>> sorted(memory_states(memory).ravel().tolist())
     [2.0, 3.0]
     """
-    public = getattr(type(memory), "states", None)
-    if public is not None:
-        return np.array(memory.states, dtype=np.float32)
-    storage = getattr(memory, "_storage", None)
-    if storage is None:
+    if not isinstance(getattr(type(memory), "states", None), property):
         raise ValueError(f"memory must be a dqn_lessons memory, got {type(memory).__name__}")
-    if hasattr(memory, "cluster_capacity") and hasattr(memory, "cluster_sizes"):
-        sizes = memory.cluster_sizes
-        slots = np.concatenate(
-            [c * memory.cluster_capacity + np.arange(n) for c, n in enumerate(sizes)]
-        ).astype(np.int64)
-        return storage.states[slots].copy()
-    return storage.states[: len(memory)].copy()
+    return np.asarray(memory.states, dtype=np.float32)
 
 
 def _check_states(states, name: str) -> np.ndarray:
