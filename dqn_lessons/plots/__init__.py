@@ -13,6 +13,7 @@ Each function draws on a new figure (or the ``Axes`` it is given) and returns it
 ``plots.clusters``        lessons 06-07: cluster memories (Fig. 4), weights, batch shares
 ``plots.paper``           lesson 08: the paper's Fig. 5-9 re-drawn with confidence intervals
 ``plots.reproduction``    lesson 08: the paper's claims checked, and its widget callbacks
+``plots.beyond``          lesson 09: the sum tree, overestimation, shared memories
 ========================  ===========================================================
 
 The three figures every training lesson uses are importable from here directly.
