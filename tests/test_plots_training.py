@@ -182,7 +182,12 @@ def test_memory_size_view_shows_the_last_transitions():
     with pytest.raises(ValueError, match="memory_size"):
         memory_size_view(visited, memory_size=0)
     with pytest.raises(ValueError, match="at_step"):
-        memory_size_view(visited, memory_size=10, at_step=5)
+        memory_size_view(visited, memory_size=10, at_step=0)
+    with pytest.raises(ValueError, match="at_step"):
+        memory_size_view(visited, memory_size=10, at_step=101)
+    # before the memory is full it holds everything visited so far
+    early = memory_size_view(visited, memory_size=10, at_step=5)
+    assert "holding 5" in early._suptitle.get_text() and "100%" in early.axes[0].get_title()
 
 
 def test_memory_size_run_view_trains_with_that_memory_size():

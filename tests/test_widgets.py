@@ -2,10 +2,11 @@
 
 Each notebook that uses ipywidgets is executed once more in quick mode (conftest.py sets
 ``DQN_LESSONS_QUICK=1``, which the kernel inherits) in a kernel we keep open. Then the code of
-tests/widget_probe.py runs in that kernel: every value widget wired to an ``interactive`` is set
-to its minimum, a value between and its maximum (a dropdown: its options), and each assignment
-must run the callback without an exception, show a figure, show something different from the
-value before, and answer within the response budget. Buttons are clicked only where their work
+tests/widget_probe.py runs in that kernel: every value widget wired to an ``interactive`` or
+with a callback of its own (``interactive_output``, ``observe``) is set to its minimum, a value
+between and its maximum (a dropdown: its options), and each assignment must run the callback
+without an exception, show a figure, show something different from the value before, and
+answer within the response budget. Buttons are clicked only where their work
 is cheap in quick mode (``CLICK_BUTTONS``); elsewhere the test says it skipped them.
 
 The measured times are written to ``widget_timings.json`` under the test's tmp_path and printed
@@ -32,8 +33,15 @@ PROBE = pathlib.Path(__file__).with_name("widget_probe.py")
 RESPONSE_SECONDS = float(os.environ.get("DQN_LESSONS_WIDGET_SECONDS", "1.0"))
 # Notebooks whose buttons are cheap enough in quick mode to be clicked (min and max of the
 # widgets beside them). A button's work may take longer than a slider's: it has a progress bar.
-CLICK_BUTTONS = {"03_dqn_cartpole.ipynb"}
+CLICK_BUTTONS = {"03_dqn_cartpole.ipynb", "08_reproducing_the_paper.ipynb"}
 BUTTON_SECONDS = 120.0
+# A callback may refuse a combination of values (lesson 04: maximum below minimum) with a
+# message that starts like this instead of a figure: that is handling the edge, not failing.
+REFUSAL = "refused:"
+# Widget problems already reported to the lesson's author: notebook stem -> {text in the
+# failure message: why}. The test xfails while only these fail (a new problem still fails it)
+# and says so when they no longer occur: then delete the entry.
+KNOWN_PROBLEMS: dict[str, dict[str, str]] = {}
 
 
 def uses_widgets(path: pathlib.Path) -> bool:
@@ -54,7 +62,9 @@ def run_probe(path: pathlib.Path, click_buttons: bool) -> tuple[dict, float]:
         startup_timeout=180,
         resources={"metadata": {"path": str(path.parent)}},
     )
-    source = PROBE.read_text() + f"\nprobe(click_buttons={click_buttons!r})\n"
+    source = PROBE.read_text() + (
+        f"\nprobe(click_buttons={click_buttons!r}, budget={RESPONSE_SECONDS!r})\n"
+    )
     probe_cell = nbformat.v4.new_code_cell(source)
     start = time.perf_counter()
     with client.setup_kernel():
@@ -75,7 +85,7 @@ def problems_of(step: dict, budget: float) -> list[str]:
     found = []
     if step["errors"]:
         found.append("raised:\n" + step["errors"][-1])
-    if not step["figures"]:
+    if not step["figures"] and not step["text"].startswith(REFUSAL):
         found.append(f"showed no figure (text: {step['text']!r})")
     if not step["changed"]:
         found.append("showed the same output as the value before")
@@ -98,8 +108,11 @@ def test_every_widget_answers(path, tmp_path):
                 if "skipped" in step:
                     lines.append(f"  {label}: SKIPPED {step['skipped']}")
                     continue
-                lines.append(f"  {label}: {step['seconds']:.3f} s, {step['figures']} figure(s)")
-                failures += [f"{label} {problem}" for problem in problems_of(step, RESPONSE_SECONDS)]
+                shown = f"{step['figures']} figure(s)" if step["figures"] else repr(step["text"])
+                lines.append(f"  {label}: {step['seconds']:.3f} s, {shown}")
+                failures += [
+                    f"{label} {problem}" for problem in problems_of(step, RESPONSE_SECONDS)
+                ]
     for button in report["buttons"]:
         if "skipped" in button:
             lines.append(f"  {button['widget']}: SKIPPED {button['skipped']}")
@@ -112,4 +125,12 @@ def test_every_widget_answers(path, tmp_path):
         lines.append(f"  value widgets outside an interactive: {report['standalone']}")
     (tmp_path / "widget_timings.json").write_text(json.dumps(report, indent=1))
     print("\n".join(lines))
-    assert not failures, "\n".join(failures)
+    known = KNOWN_PROBLEMS.get(path.stem, {})
+    new = [f for f in failures if not any(key in f for key in known)]
+    assert not new, "\n".join(new)
+    seen = [key for key in known if any(key in f for f in failures)]
+    for key in known:
+        if key not in seen:
+            print(f"KNOWN_PROBLEMS[{path.stem!r}][{key!r}] did not occur: delete it if fixed")
+    if seen:
+        pytest.xfail("; ".join(known[key] for key in seen))

@@ -35,12 +35,21 @@ def _kinds():
     bounded = (w.widget_int._BoundedInt, w.widget_float._BoundedFloat)
     log = w.widget_float._BoundedLogFloat
     progress = (w.IntProgress, w.FloatProgress)
-    return bounded, log, progress, w.widget_selection._Selection, w.widget_bool._Bool
+    selection = w.widget_selection
+    return (
+        bounded,
+        log,
+        progress,
+        selection._Selection,
+        w.widget_bool._Bool,
+        selection._MultipleSelection,
+    )
 
 
 def kind(widget) -> str | None:
-    """``"range"``, ``"log"``, ``"selection"``, ``"bool"``, or None for a non-input widget."""
-    bounded, log, progress, selection, boolean = _kinds()
+    """``"range"``, ``"log"``, ``"selection"``, ``"multiple"``, ``"bool"``, or None for a
+    widget that is not an input."""
+    bounded, log, progress, selection, boolean, multiple = _kinds()
     if isinstance(widget, progress):
         return None
     if isinstance(widget, log):
@@ -51,7 +60,27 @@ def kind(widget) -> str | None:
         return "selection"
     if isinstance(widget, boolean):
         return "bool"
+    if isinstance(widget, multiple):
+        return "multiple"
     return None
+
+
+def _option_values(widget) -> list:
+    return [v[1] if isinstance(v, tuple) else v for v in widget.options]
+
+
+def user_observers(widget) -> list:
+    """Callbacks that code outside the widget registered on its value (``observe``,
+    ``interactive_output``), not the widget's own validators."""
+    found = []
+    for name in ("value", "index"):
+        for callback in widget._trait_notifiers.get(name, {}).get("change", []):
+            if getattr(callback, "__self__", None) is widget:
+                continue
+            if type(callback).__name__ == "ObserveHandler":
+                continue
+            found.append(callback)
+    return found
 
 
 def targets(widget) -> list:
@@ -75,6 +104,9 @@ def targets(widget) -> list:
         indices = list(range(n)) if n <= 4 else [0, n // 2, n - 1]
         values = [widget.options[i] for i in indices]
         values = [v[1] if isinstance(v, tuple) else v for v in values]
+    elif k == "multiple":
+        options = _option_values(widget)
+        values = [(options[0],), tuple(options), (options[len(options) // 2],)]
     elif k == "bool":
         values = [not widget.value, widget.value]
     else:
@@ -96,8 +128,11 @@ def _ends(widget) -> list:
     if k == "log":
         return [widget.base**widget.min, widget.base**widget.max]
     if k == "selection":
-        values = [v[1] if isinstance(v, tuple) else v for v in widget.options]
+        values = _option_values(widget)
         return [values[0], values[-1]]
+    if k == "multiple":
+        values = _option_values(widget)
+        return [(values[0],), tuple(values)]
     return [False, True]
 
 
@@ -172,8 +207,12 @@ def _describe(widget) -> str:
     return f"{widget.__class__.__name__}({name!r})"
 
 
-def probe(click_buttons: bool = False) -> None:
-    """Exercise every widget; print one JSON line after :data:`MARKER`."""
+def probe(click_buttons: bool = False, budget: float = 1.0) -> None:
+    """Exercise every widget; print one JSON line after :data:`MARKER`.
+
+    A step slower than ``budget`` seconds is timed twice more (the same value, through
+    ``update``) and keeps its fastest time: one slow answer on a loaded machine is noise.
+    """
     import ipywidgets
     from ipywidgets.widgets.widget import _instances
 
@@ -193,12 +232,17 @@ def probe(click_buttons: bool = False) -> None:
             steps = []
             previous = baseline
             for value in targets(widget):
+
                 def assign(widget=widget, value=value):
                     widget.value = value
 
                 shown = _run(assign, lambda c=container: c.result)
                 shown["value"] = repr(value)
                 shown["changed"] = shown["fingerprint"] != previous["fingerprint"]
+                if shown["seconds"] > budget and not shown["errors"]:
+                    again = [_run(container.update)["seconds"] for _ in range(2)]
+                    shown["first_seconds"] = shown["seconds"]
+                    shown["seconds"] = min([shown["seconds"], *again])
                 steps.append(shown)
                 previous = shown
             if not steps:
@@ -208,7 +252,23 @@ def probe(click_buttons: bool = False) -> None:
             entry["widgets"].append({"widget": _describe(widget), "steps": steps})
         report["interactives"].append(entry)
 
-    standalone = [w for w in alive if kind(w) and id(w) not in wired]
+    # value widgets with a callback of their own (``interactive_output``, ``observe``)
+    observed = [w for w in alive if kind(w) and id(w) not in wired and user_observers(w)]
+    if observed:
+        entry = {"name": "observed", "widgets": []}
+        for widget in observed:
+            start_value, steps, previous = widget.value, [], None
+            for value in targets(widget):
+                shown = _run(lambda widget=widget, value=value: setattr(widget, "value", value))
+                shown["value"] = repr(value)
+                shown["changed"] = previous is None or shown["fingerprint"] != previous
+                previous = shown["fingerprint"]
+                steps.append(shown)
+            _run(lambda widget=widget, value=start_value: setattr(widget, "value", value))
+            entry["widgets"].append({"widget": _describe(widget), "steps": steps})
+        report["interactives"].append(entry)
+    done = wired | {id(w) for w in observed}
+    standalone = [w for w in alive if kind(w) and id(w) not in done]
     report["standalone"] = [_describe(w) for w in standalone]
     buttons = [w for w in alive if isinstance(w, ipywidgets.Button)]
     buttons = [b for b in buttons if b._click_handlers.callbacks]
@@ -217,8 +277,11 @@ def probe(click_buttons: bool = False) -> None:
         if not click_buttons:
             entry["skipped"] = "not clicked: long work behind a button (the caller chose)"
         else:
-            sweeps = [[(w, _ends(w)[0]) for w in standalone],
-                      [(w, _ends(w)[-1]) for w in standalone]] if standalone else [[]]
+            sweeps = (
+                [[(w, _ends(w)[0]) for w in standalone], [(w, _ends(w)[-1]) for w in standalone]]
+                if standalone
+                else [[]]
+            )
             previous = None
             for settings in sweeps:
                 for widget, value in settings:

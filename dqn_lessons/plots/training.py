@@ -252,7 +252,10 @@ def plot_memory_histograms(
         raise ValueError(f"feature_names must name all {d} features, got {len(feature_names)}")
     bins = _check_int("bins", bins)
     if axes is None:
-        fig, axes = plt.subplots(1, d, figsize=(3.2 * d, 3.2), layout="constrained")
+        # a fixed layout: the constrained one doubles the drawing time of these log axes,
+        # and this figure backs a slider (lesson 03) that should answer within a second
+        fig, axes = plt.subplots(1, d, figsize=(3.2 * d, 3.4))
+        fig.subplots_adjust(left=0.06, right=0.99, bottom=0.16, top=0.76, wspace=0.35)
         axes = np.atleast_1d(axes)
     else:
         if len(axes) != d:
@@ -265,23 +268,13 @@ def plot_memory_histograms(
         if high <= low:
             low, high = low - 0.5, high + 0.5
         edges = np.linspace(low, high, bins + 1)
-        ax.hist(
-            visited[:, i],
-            bins=edges,
-            density=True,
-            histtype="step",
-            lw=1.5,
-            color="tab:gray",
-            label=f"visited ({len(visited):,})",
-        )
-        ax.hist(
-            memory[:, i],
-            bins=edges,
-            density=True,
-            alpha=0.6,
-            color="tab:orange",
-            label=f"memory ({len(memory):,})",
-        )
+        # np.histogram + stairs: the same picture as ax.hist, without a patch per bar
+        visited_density, _ = np.histogram(visited[:, i], bins=edges, density=True)
+        memory_density, _ = np.histogram(memory[:, i], bins=edges, density=True)
+        ax.stairs(visited_density, edges, lw=1.5, color="tab:gray",
+                  label=f"visited ({len(visited):,})")
+        ax.stairs(memory_density, edges, fill=True, alpha=0.6, color="tab:orange",
+                  label=f"memory ({len(memory):,})")
         if log:
             ax.set_yscale("log")
         ax.set_xlabel(feature_names[i])
@@ -303,14 +296,15 @@ def memory_size_view(
     """Widget callback: what a FIFO memory of ``memory_size`` would hold at ``at_step``.
 
     A uniform ring buffer holds exactly the last ``memory_size`` transitions, so its states
-    are ``visited_states[at_step - memory_size : at_step]``. This replays the recorded run
+    are ``visited_states[at_step - memory_size : at_step]`` (all of the first ``at_step``
+    while ``at_step < memory_size``: the memory is not full yet). This replays the recorded run
     with other capacities (cheaply: no training), keeping in mind that a different memory
     would also have changed how the agent learned and so what it visited.
 
     Args:
         visited_states: ``(N, d)`` states of a run, in time order.
         memory_size: capacity to look at, an int in [1, N].
-        at_step: the moment to look at, an int in [memory_size, N] (None: the end, N).
+        at_step: the moment to look at, an int in [1, N] (None: the end, N).
         feature_names: ``d`` names.
         bins: bins per feature.
 
@@ -331,14 +325,14 @@ def memory_size_view(
     if (
         isinstance(at_step, (bool, np.bool_))
         or not isinstance(at_step, (int, np.integer))
-        or not memory_size <= at_step <= n
+        or not 1 <= at_step <= n
     ):
-        raise ValueError(f"at_step must be an int in [{memory_size}, {n}], got {at_step!r}")
-    held = visited[at_step - memory_size : at_step]
+        raise ValueError(f"at_step must be an int in [1, {n}], got {at_step!r}")
+    held = visited[max(0, at_step - memory_size) : at_step]
     fig = plot_memory_histograms(held, visited[:at_step], feature_names=feature_names, bins=bins)
     fig.suptitle(
-        f"A memory of {memory_size:,} transitions at step {at_step:,} vs the {at_step:,} "
-        "states visited so far"
+        f"A memory of {memory_size:,} transitions at step {at_step:,} (holding {len(held):,}) "
+        f"vs the {at_step:,} states visited so far"
     )
     return fig
 
