@@ -58,7 +58,7 @@ def run_probe(path: pathlib.Path, click_buttons: bool) -> tuple[dict, float]:
     client = NotebookClient(
         nb,
         kernel_name="python3",
-        timeout=900,
+        timeout=300,  # per cell: quick-mode cells take seconds; a stalled kernel fails fast
         startup_timeout=180,
         resources={"metadata": {"path": str(path.parent)}},
     )
