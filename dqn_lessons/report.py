@@ -44,6 +44,7 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     order = _order(results)
+    paper_order = [name for name in order if name in PAPER_ORDER] or order
     scores = {name: results.scores()[name] for name in order}
     rows = summarise(scores, baseline=baseline)
     table = format_table(rows)
@@ -69,8 +70,9 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
             "fig5_average_scores.png": paper.plot_average_scores(
                 rows, paper_values=paper.PAPER_REPORTED["fig5"]
             ),
+            # Fig. 6 stays readable with Table 1's configs (when present) only
             "fig6_running_average.png": paper.plot_running_average(
-                {name: results.scored()[name] for name in order}, order=order
+                {name: results.scored()[name] for name in paper_order}, order=paper_order
             ),
             "differences.png": paper.plot_differences(rows, baseline=baseline),
         }
