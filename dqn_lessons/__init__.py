@@ -5,12 +5,19 @@ Modules:
     envs         CartPole as the paper changed it, and FrozenLake for the tabular lessons.
     tabular      value iteration and tabular Q-learning.
     exploration  ε-greedy and the paper's modified ε-greedy schedules.
-    memory       replay memories: uniform, quantile, cluster (and their weights).
+    memory       replay memories: uniform, quantile, cluster, prioritized (and their weights).
     config       DQNConfig and the paper's configurations (Table 1).
     networks     the Q-network.
     agent        the DQN agent: acting and one learning step.
     train        the training loop.
-    plots        figures used by the lessons (each a plain, tested function).
+    batched      train_many: many seeds in lockstep with stacked networks.
+    experiments  the paper's protocol, the grid runner and its result files.
+    stats        bootstrap confidence intervals and comparisons across seeds.
+    report       the summary table and figures of a results folder.
+    multiagent   lesson 09: several agents sharing one memory.
+    plots        figures and widget callbacks of the lessons (plain, tested functions).
+
+Command line: ``python -m dqn_lessons {reproduce,report,train} --help``.
 """
 
 __version__ = "0.1.0"
