@@ -63,10 +63,10 @@ def time_train(steps: int) -> float:
     return result.seconds / result.steps
 
 
-def time_train_many(steps: int, n_seeds: int) -> float:
+def time_train_many(steps: int, n_seeds: int, threads: int = 1) -> float:
     config = replace(PAPER_CONFIGS["cl1"], episodes=10**9, max_steps=steps)
     start = time.perf_counter()
-    results = train_many(config, list(range(n_seeds)), progress=False)
+    results = train_many(config, list(range(n_seeds)), progress=False, threads=threads)
     return (time.perf_counter() - start) / sum(r.steps for r in results)
 
 
@@ -78,7 +78,9 @@ def main() -> None:
     sb3 = {t: time_sb3(args.steps, t) for t in sorted({1, default_threads})}
     yardstick = min(sb3.values())
     ours = time_train(args.steps)
-    many = time_train_many(args.steps, 16)
+    # one process, 1 thread (what each grid worker uses) and 2 threads (one process alone on
+    # the 2-core machine: the batched products of 16 seeds are big enough to split)
+    many = {t: time_train_many(args.steps, 16, threads=t) for t in (1, 2)}
 
     print(f"{args.steps} env steps per run; torch {torch.__version__}")
     print(f"{'what':42s} {'ms / env step':>14s} {'speed-up vs SB3':>16s}")
@@ -86,8 +88,9 @@ def main() -> None:
         label = f"Stable-Baselines3 DQN, {threads} thread(s)"
         print(f"{label:42s} {value * 1e3:14.3f} {yardstick / value:15.2f}x")
     print(f"{'dqn_lessons.train':42s} {ours * 1e3:14.3f} {yardstick / ours:15.2f}x   goal >= 2x")
-    print(f"{'dqn_lessons.train_many, S = 16 (per seed)':42s} {many * 1e3:14.3f} "
-          f"{yardstick / many:15.2f}x   goal >= 10x")
+    for threads, value in many.items():
+        label = f"dqn_lessons.train_many, S = 16, {threads} thread(s)"
+        print(f"{label:42s} {value * 1e3:14.3f} {yardstick / value:15.2f}x   goal >= 10x")
 
 
 if __name__ == "__main__":
