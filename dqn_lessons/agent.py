@@ -32,7 +32,7 @@ from .memory import Batch
 from .networks import QNetwork
 from .seeding import child_seed
 
-__all__ = ["DQNAgent", "torch_threads"]
+__all__ = ["DQNAgent", "apply_gradient_step", "target_network_values", "torch_threads"]
 
 
 @contextmanager
@@ -50,6 +50,35 @@ def torch_threads(n: int | None) -> Iterator[None]:
         yield
     finally:
         torch.set_num_threads(previous)
+
+
+def target_network_values(
+    next_states: torch.Tensor, online: nn.Module, target: nn.Module, double_dqn: bool
+) -> torch.Tensor:
+    """max_a' Q(s', a') from a target network (Double DQN: the online network picks a').
+
+    Works on any leading batch shape; actions are the last dimension. No gradient.
+    """
+    with torch.no_grad():
+        q_next_target = target(next_states)
+        if not double_dqn:
+            return q_next_target.max(dim=-1).values
+        best = online(next_states).argmax(dim=-1, keepdim=True)
+        return q_next_target.gather(-1, best).squeeze(-1)
+
+
+def apply_gradient_step(learner, loss: torch.Tensor) -> None:
+    """Backward, one optimiser step, and the periodic copy into the target network.
+
+    ``learner`` has ``optimizer``, ``online``, ``target`` (or None), ``target_update`` and
+    ``learning_steps`` — a :class:`DQNAgent` or the batched learner of ``train_many``.
+    """
+    learner.optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    learner.optimizer.step()
+    learner.learning_steps += 1
+    if learner.target is not None and learner.learning_steps % learner.target_update == 0:
+        learner.target.load_state_dict(learner.online.state_dict())
 
 
 class DQNAgent:
@@ -118,13 +147,7 @@ class DQNAgent:
             next_value = q_next.max(dim=1).values
         else:
             q = self.online(states)
-            with torch.no_grad():
-                q_next_target = self.target(next_states)
-                if self.double_dqn:
-                    best = self.online(next_states).argmax(dim=1, keepdim=True)
-                    next_value = q_next_target.gather(1, best).squeeze(1)
-                else:
-                    next_value = q_next_target.max(dim=1).values
+            next_value = target_network_values(next_states, self.online, self.target, self.double_dqn)
         target = rewards + self.gamma * not_done * next_value
         td_errors = q.gather(1, actions).squeeze(1) - target
         if batch.weights is None:
@@ -132,12 +155,5 @@ class DQNAgent:
         else:  # prioritized replay: importance-sampling weights correct the biased sampling
             loss = torch.mean(torch.from_numpy(batch.weights) * td_errors**2)
         self.last_td_errors = td_errors.detach().numpy()
-
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.optimizer.step()
-
-        self.learning_steps += 1
-        if self.target is not None and self.learning_steps % self.target_update == 0:
-            self.target.load_state_dict(self.online.state_dict())
+        apply_gradient_step(self, loss)
         return float(loss.detach())

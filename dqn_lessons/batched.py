@@ -27,7 +27,7 @@ import torch
 from torch import nn
 from tqdm.auto import tqdm
 
-from .agent import DQNAgent, torch_threads
+from .agent import DQNAgent, apply_gradient_step, target_network_values, torch_threads
 from .config import DQNConfig
 from .envs import make_cartpole
 from .seeding import as_generator, check_seeds, child_seed
@@ -134,16 +134,11 @@ class _BatchedLearner:
         # stacked networks the backward pass dominates, and a stacked (s, s') forward would
         # make it twice as long (benchmarks/bench_train_many.py).
         q = self.online(s)
-        with torch.no_grad():
-            if self.target is None:
+        if self.target is None:
+            with torch.no_grad():
                 next_value = self.online(s2).max(dim=2).values
-            else:
-                q_next_target = self.target(s2)
-                if self.double_dqn:
-                    best = self.online(s2).argmax(dim=2, keepdim=True)
-                    next_value = q_next_target.gather(2, best).squeeze(2)
-                else:
-                    next_value = q_next_target.max(dim=2).values
+        else:
+            next_value = target_network_values(s2, self.online, self.target, self.double_dqn)
         target = r + self.gamma * not_done * next_value
         td_errors = q.gather(2, a).squeeze(2) - target
         squared = td_errors**2
@@ -152,12 +147,7 @@ class _BatchedLearner:
         per_seed = torch.mean(squared, dim=1)
         loss = per_seed.sum()  # each slice's gradient is its own seed's gradient
         self.last_td_errors = td_errors.detach().numpy()
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.optimizer.step()
-        self.learning_steps += 1
-        if self.target is not None and self.learning_steps % self.target_update == 0:
-            self.target.load_state_dict(self.online.state_dict())
+        apply_gradient_step(self, loss)
         return per_seed.detach().numpy()
 
 
