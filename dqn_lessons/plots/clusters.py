@@ -120,6 +120,13 @@ def _check_weighting(weighting) -> str:
     return weighting
 
 
+def _check_weightings(weightings) -> list[str]:
+    checked = [_check_weighting(w) for w in weightings]
+    if not checked:
+        raise ValueError("weightings must name at least one weighting")
+    return checked
+
+
 def _check_features(features, state_dim: int) -> tuple[int, int]:
     try:
         pair = tuple(features)
@@ -566,9 +573,7 @@ def plot_weight_heatmaps(
         The Figure.
     """
     memory = _check_memory(memory)
-    weightings = [_check_weighting(w) for w in weightings]
-    if not weightings:
-        raise ValueError("weightings must name at least one weighting")
+    weightings = _check_weightings(weightings)
     if cluster is not None:
         cluster = _check_int("cluster", cluster, 0, _opened(memory) - 1)
     current = _check_current_state(current_state, memory.state_dim)
@@ -602,9 +607,7 @@ def plot_batch_composition(
         The Figure.
     """
     memory = _check_memory(memory)
-    weightings = [_check_weighting(w) for w in weightings]
-    if not weightings:
-        raise ValueError("weightings must name at least one weighting")
+    weightings = _check_weightings(weightings)
     ax = _new_axes(ax, figsize=(7.0, 4.0))
     k = memory.n_clusters
     width = 0.8 / len(weightings)
