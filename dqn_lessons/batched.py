@@ -12,6 +12,16 @@ independent Adams; the loss is the *sum* of the per-seed mean losses, so each sl
 gradient is its own seed's gradient. ``tests/test_batched.py`` checks one batched learning
 step against S single-agent steps on the same data.
 
+Each seed starts learning when *its own* memory holds ``learning_starts`` transitions, as it
+would alone. A ring buffer holds one transition per step until it is full, so with uniform,
+quantile or prioritized memories every seed starts at the same step, and torch's fused Adam —
+whose step counter (and so its bias correction) is one number per tensor — is exact for all
+of them. A cluster memory's length falls behind the step count once a cluster is full, by a
+different amount for each seed; for it the learner uses :class:`SliceAdam`, the same Adam with
+one step counter per seed, and a seed that is not learning yet gets no update at all. Either
+way a seed's numbers do not depend on which other seeds share its run (tested bitwise for
+every memory kind).
+
 The lessons use the simple :func:`~dqn_lessons.train.train`; this module is for the many-seed
 comparisons of lesson 08.
 """
@@ -30,10 +40,15 @@ from tqdm.auto import tqdm
 from .agent import DQNAgent, apply_gradient_step, target_network_values, torch_threads
 from .config import DQNConfig
 from .envs import make_cartpole
+from .memory import Batch
 from .seeding import as_generator, check_seeds, child_seed
 from .train import EpisodeLog, TrainResult, build_exploration, build_memory
 
-__all__ = ["BatchedQNetwork", "train_many"]
+__all__ = ["BatchedQNetwork", "SliceAdam", "train_many"]
+
+
+BIAS_PAD = 16
+"""Biases are stored padded to a multiple of this many values per seed (see BatchedQNetwork)."""
 
 
 class BatchedQNetwork(nn.Module):
@@ -41,6 +56,15 @@ class BatchedQNetwork(nn.Module):
 
     Built from S :class:`~dqn_lessons.networks.QNetwork` s (their weights are copied), so each
     slice starts exactly where the corresponding single agent would.
+
+    Each bias is stored padded with zeros to a multiple of :data:`BIAS_PAD` values per seed;
+    the forward uses only its real part, so the padding gets zero gradients and stays zero. Why:
+    vectorised CPU kernels (torch's fused Adam among them) compute whole vectors of 8 or 16
+    floats and the leftover elements one by one, which rounds differently. The output bias of a
+    2-action network has 2 values per seed, so with S seeds stacked, which seeds fall into the
+    leftover part would depend on S — and a seed's numbers on how many seeds share its run.
+    Padded, every tensor holds a whole number of vectors per seed (the weights already do for
+    hidden sizes that are multiples of 16), and a seed's numbers are the same in any group.
     """
 
     def __init__(self, networks: Sequence[nn.Module]):
@@ -48,14 +72,20 @@ class BatchedQNetwork(nn.Module):
         per_net = [[m for m in net.modules() if isinstance(m, nn.Linear)] for net in networks]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
+        self.widths: list[int] = []
         for layer in zip(*per_net, strict=True):
+            width = layer[0].out_features
+            padded = -(-width // BIAS_PAD) * BIAS_PAD
+            bias = torch.zeros(len(layer), 1, padded)
+            bias[:, 0, :width] = torch.stack([lin.bias.detach() for lin in layer])
             self.weights.append(nn.Parameter(torch.stack([lin.weight.detach().T for lin in layer])))
-            self.biases.append(nn.Parameter(torch.stack([lin.bias.detach()[None] for lin in layer])))
+            self.biases.append(nn.Parameter(bias))
+            self.widths.append(width)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         last = len(self.weights) - 1
         for i, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
-            x = torch.baddbmm(bias, x, weight)
+            x = torch.baddbmm(bias[..., : self.widths[i]], x, weight)
             if i < last:
                 x = torch.relu(x)
         return x
@@ -64,19 +94,85 @@ class BatchedQNetwork(nn.Module):
         """Write slice ``index`` into a single ``QNetwork`` of the same shape."""
         linears = [m for m in network.modules() if isinstance(m, nn.Linear)]
         with torch.no_grad():
-            for lin, weight, bias in zip(linears, self.weights, self.biases, strict=True):
+            for lin, weight, bias, width in zip(
+                linears, self.weights, self.biases, self.widths, strict=True
+            ):
                 lin.weight.copy_(weight[index].T)
-                lin.bias.copy_(bias[index, 0])
+                lin.bias.copy_(bias[index, 0, :width])
+
+
+class SliceAdam:
+    """Adam over stacked ``(S, …)`` parameters, with one step counter per slice (seed).
+
+    torch's Adam keeps one step count per tensor, so all S slices of a stacked tensor share
+    their bias correction ``1 − β^t``. When seeds start learning at different steps, each needs
+    its own ``t``: this optimiser keeps an ``(S,)`` count and updates only the slices named by a
+    boolean mask; the others keep their weights and moments unchanged. The arithmetic is
+    Adam's (Kingma & Ba, 2015), elementwise, so a slice's result does not depend on the others.
+
+    Args:
+        params: the stacked parameters (each with the seed axis first).
+        lr, betas, eps: as ``torch.optim.Adam``.
+    """
+
+    def __init__(self, params, lr: float, betas=(0.9, 0.999), eps: float = 1e-8):
+        self.params = list(params)
+        self.lr, (self.beta1, self.beta2), self.eps = float(lr), betas, float(eps)
+        n = self.params[0].shape[0]
+        self.steps = torch.zeros(n, dtype=torch.float64)
+        self.exp_avg = [torch.zeros_like(p) for p in self.params]
+        self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
+
+    def zero_grad(self, set_to_none: bool = True) -> None:
+        for p in self.params:
+            p.grad = None
+
+    @torch.no_grad()
+    def step(self, mask: torch.Tensor) -> None:
+        """One Adam step for the slices where ``mask`` ((S,) bool) is True."""
+        self.steps += mask.to(torch.float64)
+        t = self.steps.clamp(min=1.0)  # slices that never stepped are masked out anyway
+        step_size = (self.lr / (1.0 - self.beta1**t)).to(torch.float32)
+        correction2_sqrt = (1.0 - self.beta2**t).sqrt().to(torch.float32)
+        for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq, strict=True):
+            shape = (-1,) + (1,) * (p.dim() - 1)
+            keep = mask.view(shape)
+            grad = p.grad
+            new_m = m.lerp(grad, 1.0 - self.beta1)
+            new_v = v * self.beta2 + (1.0 - self.beta2) * grad * grad
+            denom = new_v.sqrt() / correction2_sqrt.view(shape) + self.eps
+            new_p = p - step_size.view(shape) * new_m / denom
+            p.copy_(torch.where(keep, new_p, p))
+            m.copy_(torch.where(keep, new_m, m))
+            v.copy_(torch.where(keep, new_v, v))
+
+    def keep(self, index: torch.Tensor, params) -> None:
+        """Keep only the slices ``index`` (finished seeds leave), on the new ``params``."""
+        self.params = list(params)
+        self.steps = self.steps[index].clone()
+        self.exp_avg = [m[index].clone() for m in self.exp_avg]
+        self.exp_avg_sq = [v[index].clone() for v in self.exp_avg_sq]
 
 
 class _BatchedLearner:
-    """The stacked online network, its Adam, an optional stacked target network."""
+    """The stacked online network, its Adam, an optional stacked target network.
 
-    def __init__(self, agents: Sequence[DQNAgent], config: DQNConfig):
+    ``per_seed_start``: seeds may start learning at different steps (a cluster memory): use
+    :class:`SliceAdam` and per-seed learning-step counts (for the target-network copies).
+    """
+
+    def __init__(
+        self, agents: Sequence[DQNAgent], config: DQNConfig, per_seed_start: bool = False
+    ):
         self.online = BatchedQNetwork([a.online for a in agents])
-        self.optimizer = torch.optim.Adam(
-            self.online.parameters(), lr=config.learning_rate, fused=True
-        )
+        self.per_seed_start = bool(per_seed_start)
+        if self.per_seed_start:
+            self.optimizer = SliceAdam(self.online.parameters(), lr=config.learning_rate)
+        else:
+            self.optimizer = torch.optim.Adam(
+                self.online.parameters(), lr=config.learning_rate, fused=True
+            )
+        self.seed_learning_steps = np.zeros(len(agents), dtype=np.int64)
         self.gamma = float(config.gamma)
         self.target_update = int(config.target_update)
         self.double_dqn = bool(config.double_dqn)
@@ -92,7 +188,9 @@ class _BatchedLearner:
         as before (Adam is elementwise, so slicing its state changes nothing for them).
         """
         index = torch.as_tensor(list(slices), dtype=torch.long)
-        old_state = {id(p): self.optimizer.state.get(p, {}) for p in self.online.parameters()}
+        self.seed_learning_steps = self.seed_learning_steps[list(slices)]
+        if not self.per_seed_start:
+            old_state = {id(p): self.optimizer.state.get(p, {}) for p in self.online.parameters()}
         old_ids = [id(p) for p in self.online.parameters()]
         for network in (self.online, self.target):
             if network is None:
@@ -101,6 +199,9 @@ class _BatchedLearner:
                 for j in range(len(params)):
                     sliced = params[j].detach()[index].clone()
                     params[j] = nn.Parameter(sliced, requires_grad=network is self.online)
+        if self.per_seed_start:
+            self.optimizer.keep(index, self.online.parameters())
+            return
         self.optimizer = torch.optim.Adam(
             self.online.parameters(), lr=self.optimizer.defaults["lr"], fused=True
         )
@@ -118,12 +219,20 @@ class _BatchedLearner:
         with torch.inference_mode():
             return self.online(torch.from_numpy(states)[:, None]).argmax(dim=2)[:, 0].numpy()
 
-    def learn(self, batches: Sequence) -> np.ndarray:
+    def learn(self, batches: Sequence, learning: np.ndarray | None = None) -> np.ndarray:
         """One gradient step for every seed, on one :class:`Batch` per seed.
+
+        Args:
+            batches: one batch per slice.
+            learning: (S,) bool, the seeds that learn at this step (None: all). The others'
+                batches are placeholders; their slices are left untouched (``per_seed_start``
+                learners only: otherwise all seeds learn together).
 
         Returns the (S,) per-seed losses; the (S, B) TD errors are kept in
         ``last_td_errors`` (for prioritized replay, whose ``weights`` weight the errors).
         """
+        if learning is not None and not self.per_seed_start and not learning.all():
+            raise RuntimeError("seeds start learning at different steps: use per_seed_start")
         states, actions, rewards, next_states, terminated = (
             np.stack(arrays) for arrays in list(zip(*batches, strict=True))[:5]
         )
@@ -145,9 +254,28 @@ class _BatchedLearner:
         if batches[0].weights is not None:
             squared = torch.from_numpy(np.stack([b.weights for b in batches])) * squared
         per_seed = torch.mean(squared, dim=1)
-        loss = per_seed.sum()  # each slice's gradient is its own seed's gradient
         self.last_td_errors = td_errors.detach().numpy()
-        apply_gradient_step(self, loss)
+        if not self.per_seed_start:
+            loss = per_seed.sum()  # each slice's gradient is its own seed's gradient
+            apply_gradient_step(self, loss)
+            self.seed_learning_steps += 1
+            return per_seed.detach().numpy()
+        if learning is None:
+            learning = np.ones(len(batches), dtype=bool)
+        mask = torch.from_numpy(np.asarray(learning, dtype=bool))
+        loss = (per_seed * mask).sum()  # a seed that is not learning yet gets no gradient
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step(mask)
+        self.seed_learning_steps += mask.numpy()
+        if self.target is not None:
+            due = mask.numpy() & (self.seed_learning_steps % self.target_update == 0)
+            if due.any():
+                with torch.no_grad():
+                    for mine, theirs in zip(
+                        list(self.target.parameters()), list(self.online.parameters()), strict=True
+                    ):
+                        mine[torch.from_numpy(due)] = theirs[torch.from_numpy(due)]
         return per_seed.detach().numpy()
 
 
@@ -218,7 +346,9 @@ def train_many(
 
 def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[TrainResult]:
     runs = [_Run(replace(config, seed=seed)) for seed in seeds]
-    learner = _BatchedLearner([run.agent for run in runs], config)
+    # Only a cluster memory's length can fall behind the step count (see the module docstring).
+    per_seed_start = config.memory == "cluster"
+    learner = _BatchedLearner([run.agent for run in runs], config, per_seed_start=per_seed_start)
     n_actions = runs[0].agent.n_actions
     wants_state = config.memory == "cluster" and config.weighting != "uniform"
     prioritized = config.memory == "prioritized"
@@ -229,13 +359,14 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
 
     active = list(runs)  # active[i] owns slice i of the learner's stacked weights
     while active and total_steps < max_steps:
-        learning = len(active[0].memory) >= config.learning_starts  # equal for all seeds
+        # each seed learns once ITS memory holds learning_starts transitions, as it would alone
+        learning = np.array([len(run.memory) >= config.learning_starts for run in active])
         states = np.stack([run.state for run in active])
         greedy = None
         next_states, dones = [], []
         for i, run in enumerate(active):
             # 1. act: ε-greedy, the same draws in the same order as DQNAgent.act
-            if learning:
+            if learning[i]:
                 run.epsilon = run.exploration.step(run.steps_in_episode)
             if run.rng.random() < run.epsilon:
                 action = int(run.rng.integers(n_actions))
@@ -252,13 +383,17 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
             dones.append(terminated or truncated)
         total_steps += 1
         # 4. sample and learn: one batched gradient step for every active seed
-        if learning and total_steps % config.train_every == 0:
+        if learning.any() and total_steps % config.train_every == 0:
             batches = [
                 run.memory.sample(config.batch_size, state=next_states[i] if wants_state else None)
+                if learning[i]
+                else _placeholder_batch(config.batch_size, states.shape[1])
                 for i, run in enumerate(active)
             ]
-            losses = learner.learn(batches)
+            losses = learner.learn(batches, learning)
             for i, (run, loss) in enumerate(zip(active, losses.tolist(), strict=True)):
+                if not learning[i]:
+                    continue
                 run.loss_sum += loss
                 run.loss_count += 1
                 if prioritized:
@@ -278,6 +413,17 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
     _retire(active, list(range(len(active))), learner, start_time)
     bar.close()
     return [run.result() for run in runs]
+
+
+def _placeholder_batch(batch_size: int, state_dim: int) -> Batch:
+    """Zeros in the shape of a batch, for a seed that does not learn yet (its slice is masked)."""
+    zeros = np.zeros((batch_size, state_dim), dtype=np.float32)
+    return Batch(
+        states=zeros, actions=np.zeros(batch_size, dtype=np.int64),
+        rewards=np.zeros(batch_size, dtype=np.float32), next_states=zeros,
+        terminated=np.zeros(batch_size, dtype=np.float32),
+        indices=np.zeros(batch_size, dtype=np.int64), weights=None,
+    )
 
 
 def _retire(active: list[_Run], finished: list[int], learner: _BatchedLearner, start_time):

@@ -6,7 +6,7 @@ import torch
 
 from dqn_lessons.agent import DQNAgent
 from dqn_lessons.batched import BatchedQNetwork, _BatchedLearner, train_many
-from dqn_lessons.config import BEYOND_CONFIGS, PAPER_CONFIGS, DQNConfig
+from dqn_lessons.config import BEYOND_CONFIGS, PAPER_CONFIGS, PAPER_TEXT_CONFIGS, DQNConfig
 from dqn_lessons.memory import Batch
 
 TINY = dict(episodes=10**6, max_steps=1500, learning_starts=200, memory_size=400)
@@ -32,16 +32,18 @@ def test_batched_forward_equals_each_network():
         torch.testing.assert_close(out[i], agent.online(x[i]))
 
 
+@pytest.mark.parametrize("per_seed_start", [False, True], ids=["fused-adam", "slice-adam"])
 @pytest.mark.parametrize(
     "config",
     [DQNConfig(), DQNConfig(target_update=2), DQNConfig(target_update=2, double_dqn=True)],
     ids=["paper", "target", "double"],
 )
-def test_batched_learning_steps_equal_separate_steps(config):
+def test_batched_learning_steps_equal_separate_steps(config, per_seed_start):
     seeds = range(4)
     singles = [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in seeds]
     learner = _BatchedLearner(
-        [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in seeds], config
+        [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in seeds], config,
+        per_seed_start=per_seed_start,
     )
     rng = np.random.default_rng(9)
     for _ in range(3):  # several steps: Adam's moments and the target copy are exercised too
@@ -56,12 +58,13 @@ def test_batched_learning_steps_equal_separate_steps(config):
             torch.testing.assert_close(pa, pb, rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.parametrize("per_seed_start", [False, True], ids=["fused-adam", "slice-adam"])
 @pytest.mark.parametrize("target_update", [0, 2])
-def test_dropping_finished_seeds_changes_nothing_for_the_others(target_update):
+def test_dropping_finished_seeds_changes_nothing_for_the_others(target_update, per_seed_start):
     config = DQNConfig(target_update=target_update)
     singles = [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(3)]
     learner = _BatchedLearner([DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(3)],
-                              config)
+                              config, per_seed_start=per_seed_start)
     rng = np.random.default_rng(4)
     batches = [random_batch(rng) for _ in range(3)]
     for agent, b in zip(singles, batches, strict=True):
@@ -157,3 +160,97 @@ def test_batched_weighted_steps_equal_separate_weighted_steps():
     for i, agent in enumerate(singles):
         np.testing.assert_allclose(learner.last_td_errors[i], agent.last_td_errors, rtol=1e-4,
                                    atol=1e-5)
+
+
+# -- a seed's numbers never depend on its companions (every memory kind, both ε rules) -------
+
+GROUPING_CONFIGS = {
+    "uniform": PAPER_CONFIGS["cl1"],
+    "quantile-rank": PAPER_CONFIGS["quant"],
+    "quantile-width": replace(PAPER_CONFIGS["quant"], quantile_binning="width"),
+    "cluster-uniform": replace(PAPER_CONFIGS["norm8"], weighting="uniform"),
+    "cluster-normalised": PAPER_CONFIGS["norm8"],
+    "cluster-reciprocal": PAPER_CONFIGS["rec4"],
+    "cluster-state-distance": replace(PAPER_CONFIGS["norm4"], distance_on="state"),
+    "cluster-target-network": BEYOND_CONFIGS["norm8_double"],
+    "prioritized": BEYOND_CONFIGS["per"],
+    "modified-code-rule": PAPER_CONFIGS["modE"],
+    "modified-text-rule": PAPER_TEXT_CONFIGS["modE_text"],
+}
+
+
+@pytest.mark.parametrize("kind", list(GROUPING_CONFIGS))
+def test_a_seed_alone_equals_the_seed_in_any_group(kind):
+    """The issue's example: norm8, 1500 steps, seeds 0-3 start learning at memory lengths
+    1001, 951, 960, 967 — each must start on its own count, so seed 2 alone, with seed 0 and
+    with all four gives the same scores, ε and losses, bitwise. Learning (and for the code rule
+    the rise) is made to begin early enough to matter within the budget."""
+    config = replace(GROUPING_CONFIGS[kind], episodes=10**6, max_steps=1500)
+    if config.exploration == "modified":
+        config = replace(config, epsilon_decay=0.01, learning_starts=300)
+    alone = train_many(config, [2], progress=False)[0]
+    for group in ([0, 2], [2, 0, 1, 3]):
+        results = train_many(config, group, progress=False)
+        together = results[group.index(2)]
+        np.testing.assert_array_equal(together.scores, alone.scores)
+        np.testing.assert_array_equal(together.epsilons, alone.epsilons)
+        np.testing.assert_array_equal(together.losses, alone.losses)
+        assert together.learning_started == alone.learning_started
+
+
+def test_cluster_seeds_start_learning_at_different_steps():
+    """Guard that the test above exercises the mixed phase: cluster memories of different
+    seeds reach learning_starts at different steps (ring buffers: all at the same one)."""
+    from dqn_lessons.envs import make_cartpole
+    from dqn_lessons.seeding import as_generator, child_seed
+    from dqn_lessons.train import build_memory
+
+    starts = {}
+    for name in ("cl1", "norm8"):
+        config = PAPER_CONFIGS[name]
+        firsts = []
+        for seed in range(4):
+            rng = as_generator(seed)
+            env = make_cartpole()
+            memory = build_memory(config, 4, rng)
+            state, _ = env.reset(seed=child_seed(rng))
+            step = 0
+            while len(memory) < config.learning_starts:
+                action = int(rng.integers(2))
+                next_state, reward, terminated, truncated, _ = env.step(action)
+                memory.add(state, action, reward, next_state, terminated)
+                state = env.reset()[0] if terminated or truncated else next_state
+                step += 1
+            firsts.append(step)
+        starts[name] = firsts
+    assert len(set(starts["cl1"])) == 1
+    assert len(set(starts["norm8"])) > 1
+
+
+def test_slice_adam_is_adam():
+    """With every slice stepping, SliceAdam follows torch's Adam (to rounding)."""
+    from dqn_lessons.batched import SliceAdam
+
+    gen = torch.Generator().manual_seed(0)
+    a = torch.randn(3, 5, 4, generator=gen, requires_grad=True)
+    b = a.detach().clone().requires_grad_(True)
+    reference = torch.optim.Adam([a], lr=1e-3)
+    ours = SliceAdam([b], lr=1e-3)
+    for _ in range(5):
+        grad = torch.randn(3, 5, 4, generator=gen)
+        a.grad, b.grad = grad.clone(), grad.clone()
+        reference.step()
+        ours.step(torch.ones(3, dtype=torch.bool))
+        torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
+
+
+def test_slice_adam_leaves_masked_slices_untouched():
+    from dqn_lessons.batched import SliceAdam
+
+    p = torch.ones(2, 3, requires_grad=True)
+    opt = SliceAdam([p], lr=0.1)
+    p.grad = torch.ones(2, 3)
+    opt.step(torch.tensor([True, False]))
+    assert (p[1] == 1).all() and (p[0] < 1).all()
+    assert opt.steps.tolist() == [1.0, 0.0]
+    assert (opt.exp_avg[0][1] == 0).all()
