@@ -19,7 +19,8 @@ import math
 from dataclasses import dataclass, fields, replace
 
 __all__ = [
-    "DQNConfig", "PAPER_CONFIGS", "BEYOND_CONFIGS", "MEMORIES", "WEIGHTINGS", "EXPLORATIONS",
+    "DQNConfig", "PAPER_CONFIGS", "PAPER_TEXT_CONFIGS", "BEYOND_CONFIGS", "MEMORIES",
+    "WEIGHTINGS", "EXPLORATIONS", "EPSILON_RULES",
 ]
 
 MEMORIES = ("uniform", "quantile", "cluster", "prioritized")
@@ -28,6 +29,7 @@ DISTANCES = ("transition", "state")
 BINNINGS = ("rank", "width")
 EXPLORATIONS = ("epsilon", "modified")
 EPSILON_MODES = ("linear", "geometric")
+EPSILON_RULES = ("text", "code")
 INITS = ("he_uniform", "torch_default")
 
 
@@ -131,11 +133,19 @@ class DQNConfig:
     """Ceiling of the modified schedule's rise (ignored by ``"epsilon"``)."""
 
     epsilon_increment: float = 0.001
-    """Step of the modified schedule's rise: added (linear) or a factor 1 + increment (geometric)."""
+    """Step of the modified schedule's rise: added (linear) or a factor 1 + increment
+    (geometric). The paper's text gives no value: 0.001 is this course's choice; its code
+    multiplies by 1.1 (geometric, 0.1)."""
 
     epsilon_mode: str = "linear"
     """Shape of the modified schedule's rise: ``"linear"`` (the paper's text) or ``"geometric"``
     (its code)."""
+
+    epsilon_rule: str = "text"
+    """When the modified schedule rises and where it returns: ``"text"`` (the paper's text: past
+    the average of all episodes, back to the base) or ``"code"`` (its public code: only once
+    scoring has begun, past the average of the scored episodes, may overshoot the maximum by one
+    step, back to ε_min). See :class:`~dqn_lessons.exploration.ModifiedEpsilonGreedy`."""
 
     target_update: int = 0
     """Copy the online network into a target network every this many learning steps
@@ -173,6 +183,7 @@ class DQNConfig:
         _check_choice("quantile_binning", self.quantile_binning, BINNINGS)
         _check_choice("exploration", self.exploration, EXPLORATIONS)
         _check_choice("epsilon_mode", self.epsilon_mode, EPSILON_MODES)
+        _check_choice("epsilon_rule", self.epsilon_rule, EPSILON_RULES)
         _check_choice("init", self.init, INITS)
         if self.memory == "uniform" and self.n_clusters != 1:
             raise ValueError(
@@ -251,8 +262,12 @@ _CL1 = DQNConfig(name="cl1")
 
 PAPER_CONFIGS: dict[str, DQNConfig] = {
     "cl1": _CL1,
-    # Modified ε-greedy: the rise toward ε_max = 0.1 once an episode passes the average score.
-    "modE": replace(_CL1, name="modE", exploration="modified", epsilon_max=0.1),
+    # Modified ε-greedy as the paper's code ran it (its numbers come from the code): once
+    # scoring has begun, ε × 1.1 per step past the scored episodes' average, toward 0.1.
+    "modE": replace(
+        _CL1, name="modE", exploration="modified", epsilon_max=0.1, epsilon_rule="code",
+        epsilon_mode="geometric", epsilon_increment=0.1,
+    ),
     # Quantile sampling: 64 / 4 features = 16 rank bins per feature.
     "quant": replace(_CL1, name="quant", memory="quantile"),
     "rec4": replace(_CL1, name="rec4", memory="cluster", n_clusters=4, weighting="reciprocal"),
@@ -262,7 +277,21 @@ PAPER_CONFIGS: dict[str, DQNConfig] = {
 }
 """Table 1 of the paper. Shared by all: memory 2000, batch 64, γ 0.95, Adam, 2 × 64 ReLU,
 ε decay 0.001 per learning step to a floor of 0.001, CartPole with 4000-step episodes and a
-final reward of 0, learning after 1000 stored transitions (the paper's code)."""
+final reward of 0, learning after 1000 stored transitions (the paper's code). ``modE`` follows
+the paper's code (``epsilon_rule="code"``); :data:`PAPER_TEXT_CONFIGS` has the text's rule."""
+
+
+PAPER_TEXT_CONFIGS: dict[str, DQNConfig] = {
+    # Modified ε-greedy as the paper's text describes it: a linear rise past the average of all
+    # completed episodes, capped at 0.1, back to the decaying base. The text gives no
+    # increment; 0.001 per step is this course's choice.
+    "modE_text": replace(
+        _CL1, name="modE_text", exploration="modified", epsilon_max=0.1, epsilon_rule="text",
+        epsilon_mode="linear", epsilon_increment=0.001,
+    ),
+}
+"""Where the paper's text and code differ and the code made the paper's numbers, the text's
+version, run under the same protocol (lessons 04 and 08)."""
 
 
 BEYOND_CONFIGS: dict[str, DQNConfig] = {

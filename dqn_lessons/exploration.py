@@ -4,12 +4,22 @@
 ``1 - decay`` at every learning step, down to a floor ``minimum``.
 
 ``ModifiedEpsilonGreedy`` is the paper's variant (§III-C, Fig. 3). The *base* ε decays exactly
-as above, but inside an episode, once the episode has lasted longer than the running average of
-the completed episodes' scores, ε *rises* toward ``maximum``: the agent is doing better than
-usual, so it is in a part of the state space it rarely sees, and a little more exploration there
-puts rarer experiences into the memory. The paper's text describes a linear rise; its public
-code multiplies ε by 1.1 per step (``mode="geometric"``, ``increment=0.1``). ``end_episode``
-records the score and returns ε to the base value.
+as above, but inside an episode, once the episode has lasted longer than the running average
+score, ε *rises* toward ``maximum``: the agent is doing better than usual, so it is in a part of
+the state space it rarely sees, and a little more exploration there puts rarer experiences into
+the memory. The paper's text and its public code (kaoulis/clusteredDQN, ``ModEorQuantsAgent.py``)
+describe two different rules, and the class implements both (``rule=``):
+
+* ``"text"`` — what the text says: the rise may happen at any time once an episode passes the
+  average of *all* completed episodes, it is linear (``mode="linear"``) and capped at
+  ``maximum``, and ε returns to the decaying base when the episode ends. The text gives no
+  increment: the default 0.001 is this course's choice.
+* ``"code"`` — what the code does: ε may rise only once scoring has begun (at an episode's start
+  the base ε is ≤ ``minimum + scoring_margin``; from then on the base no longer decays); the
+  average is over the *scored* episodes only, computed as the code does (see
+  :meth:`ModifiedEpsilonGreedy.step`); ε ← ε·1.1 while ε < ``maximum`` (``mode="geometric"``,
+  ``increment=0.1``), so it may overshoot ``maximum`` by one step; and at the end of a scored
+  episode ε goes back to ``minimum``.
 
 Both follow the same protocol, called by the training loop:
 
@@ -29,6 +39,7 @@ import math
 __all__ = ["EpsilonGreedy", "ModifiedEpsilonGreedy"]
 
 MODES = ("linear", "geometric")
+RULES = ("text", "code")
 
 
 def _check_probability(name: str, value: float) -> float:
@@ -91,31 +102,51 @@ class EpsilonGreedy:
 
 
 class ModifiedEpsilonGreedy(EpsilonGreedy):
-    """The paper's modified ε-greedy (§III-C, Fig. 3).
+    """The paper's modified ε-greedy (§III-C, Fig. 3), as its text or as its code has it.
 
     Args:
         start, minimum, decay: the base schedule, as in ``EpsilonGreedy``.
         maximum: the ceiling of the rise, in [minimum, 1].
-        increment: per step above the average, ε ← ε + increment (``"linear"``, the paper's text)
-            or ε ← ε·(1 + increment) (``"geometric"``, the paper's code with increment 0.1).
+        increment: per step above the average, ε ← ε + increment (``"linear"``) or
+            ε ← ε·(1 + increment) (``"geometric"``; the paper's code: 0.1).
         mode: ``"linear"`` or ``"geometric"``.
+        rule: ``"text"`` (the paper's text) or ``"code"`` (its public code); see the module
+            docstring for the four ways they differ.
+        scoring_margin: ``rule="code"`` only: scoring (and with it the rise) begins at the
+            first episode that starts with base ε ≤ ``minimum + scoring_margin`` (the code: 0.01).
 
-    The rise never goes above ``maximum``, and ε is never below the base value: when the base
-    is still above ``maximum`` (early in training), ε simply stays at the base. Before any
+    Text rule: the rise never goes above ``maximum``, and ε is never below the base: while the
+    base is still above ``maximum`` (early in training) ε simply stays at the base. Before any
     episode has finished there is no average yet, so no rise.
 
     Attributes:
-        epsilon: the ε of the latest step (the base value between episodes).
+        epsilon: the ε of the latest step (between episodes: the value the next episode
+            starts from).
         base_epsilon: the decaying base value.
-        average_score: mean score of the completed episodes (``nan`` before the first).
+        average_score: mean score of the completed episodes the rule averages over (text:
+            all; code: the scored ones); ``nan`` before the first.
+        scoring: ``rule="code"``: whether scoring has begun (always False for the text rule).
+
+    The text rule, with the average at 2 after one episode:
 
     >>> eps = ModifiedEpsilonGreedy(start=0.01, minimum=0.01, maximum=0.05, decay=0.0,
     ...                             increment=0.01)
-    >>> eps.end_episode(2)            # the average score is now 2
+    >>> eps.end_episode(2)
     >>> [round(eps.step(t), 2) for t in range(1, 7)]
     [0.01, 0.01, 0.02, 0.03, 0.04, 0.05]
     >>> eps.end_episode(6); round(eps.epsilon, 2)
     0.01
+
+    The code rule: the base (0.011) is already low enough, so the first episode is scored; in
+    it the code's average is (steps so far) / 2, which the step count passes at once; ×1.1 per
+    step until ε ≥ 0.015 (one step may overshoot), then ε goes back to the minimum:
+
+    >>> eps = ModifiedEpsilonGreedy(start=0.011, minimum=0.001, maximum=0.015, decay=0.001,
+    ...                             increment=0.1, mode="geometric", rule="code")
+    >>> [round(eps.step(t), 5) for t in range(5)]
+    [0.0121, 0.01331, 0.01464, 0.01611, 0.01611]
+    >>> eps.end_episode(5); eps.epsilon, eps.scoring
+    (0.001, True)
     """
 
     def __init__(
@@ -126,6 +157,8 @@ class ModifiedEpsilonGreedy(EpsilonGreedy):
         decay: float = 0.001,
         increment: float = 0.001,
         mode: str = "linear",
+        rule: str = "text",
+        scoring_margin: float = 0.01,
     ):
         super().__init__(start=start, minimum=minimum, decay=decay)
         self.maximum = _check_probability("maximum", maximum)
@@ -136,12 +169,18 @@ class ModifiedEpsilonGreedy(EpsilonGreedy):
             raise ValueError(f"increment must be a finite number >= 0, got {increment!r}")
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if rule not in RULES:
+            raise ValueError(f"rule must be one of {RULES}, got {rule!r}")
+        self.scoring_margin = _check_probability("scoring_margin", scoring_margin)
         self.increment = increment
         self.mode = mode
+        self.rule = rule
         self._base = self.epsilon
         self._raised = self.epsilon
         self._score_sum = 0.0
         self._episodes = 0
+        self.scoring = False
+        self._begin_episode()
 
     @property
     def base_epsilon(self) -> float:
@@ -152,17 +191,46 @@ class ModifiedEpsilonGreedy(EpsilonGreedy):
     def average_score(self) -> float:
         return self._score_sum / self._episodes if self._episodes else math.nan
 
-    def step(self, steps_in_episode: int) -> float:
-        """Return the ε for this learning step, then decay the base.
+    def _rise(self, epsilon: float) -> float:
+        if self.mode == "linear":
+            return epsilon + self.increment
+        return epsilon * (1.0 + self.increment)
 
-        If ``steps_in_episode`` is above the average score, the rise advances first, so the
-        first step past the average already explores a little more.
+    def _begin_episode(self) -> None:
+        # The code decides at the start of each episode whether scoring has begun.
+        if self.rule == "code" and not self.scoring:
+            self.scoring = self._base <= self.minimum + self.scoring_margin
+
+    def step(self, steps_in_episode: int) -> float:
+        """Return the ε for this learning step, then advance the schedule.
+
+        Args:
+            steps_in_episode: steps already taken in this episode (0 at its first step).
+
+        Text rule: if ``steps_in_episode`` is above the average score, the rise advances
+        first, so the first step past the average already explores a little more; the base
+        decays after every step.
+
+        Code rule: before scoring, exactly the plain schedule. Once scoring, the base stays
+        put and, with ``i = steps_in_episode + 1`` (the code counts the current step), ε
+        rises while ``i > total / (e + 1)`` and ε < ``maximum`` — where ``total`` is the steps
+        of all scored episodes *including this one so far* and ``e`` the scored episodes
+        *including this one*, as in the code (``i > total / (e + 1)``). Late in a run this is
+        the average of the scored episodes.
         """
+        if self.rule == "code":
+            if not self.scoring:
+                self.epsilon = self._base
+                self._base = max(self.minimum, self._base * (1.0 - self.decay))
+                return self.epsilon
+            i = steps_in_episode + 1
+            total = self._score_sum + i
+            begun = self._episodes + 1
+            if i > total / (begun + 1) and self.epsilon < self.maximum:
+                self.epsilon = self._rise(self.epsilon)  # no cap: may overshoot once
+            return self.epsilon
         if self._episodes and steps_in_episode > self.average_score:
-            if self.mode == "linear":
-                self._raised = min(self.maximum, self._raised + self.increment)
-            else:
-                self._raised = min(self.maximum, self._raised * (1.0 + self.increment))
+            self._raised = min(self.maximum, self._rise(self._raised))
         else:
             self._raised = self._base  # below the average: follow the base schedule
         self.epsilon = max(self._base, self._raised)
@@ -170,10 +238,19 @@ class ModifiedEpsilonGreedy(EpsilonGreedy):
         return self.epsilon
 
     def end_episode(self, score: float) -> None:
-        """Record the episode's score in the running average and return ε to the base."""
+        """Record the episode's score; ε goes back to the base (text) or, once scoring, to
+        the minimum (code)."""
         score = float(score)
         if not math.isfinite(score):
             raise ValueError(f"score must be finite, got {score!r}")
+        if self.rule == "code":
+            if self.scoring:
+                self._score_sum += score
+                self._episodes += 1
+                self._base = self.minimum
+            self.epsilon = self._base
+            self._begin_episode()
+            return
         self._score_sum += score
         self._episodes += 1
         self._raised = self._base

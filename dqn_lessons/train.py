@@ -3,7 +3,7 @@
 It reads like the algorithm of lesson 03 — act, step, store, sample, learn — and is the one
 loop every lesson uses; the memory and the exploration schedule are chosen by the config.
 
-Rules (the paper's public code, see DESIGN.md):
+Rules (the paper's public code, github.com/kaoulis/clusteredDQN, ``ModEorQuantsAgent.py``):
 
 * until the memory holds ``learning_starts`` transitions every action is random and nothing
   is learned; from then on, every environment step is a learning step: ε comes from the
@@ -33,7 +33,10 @@ from .exploration import EpsilonGreedy, ModifiedEpsilonGreedy
 from .memory import ClusterMemory, PrioritizedMemory, QuantileMemory, ReplayMemory
 from .seeding import as_generator, child_seed
 
-__all__ = ["TrainResult", "Transitions", "EpisodeLog", "train", "build_memory", "build_exploration"]
+__all__ = [
+    "TrainResult", "Transitions", "EpisodeLog", "train", "build_memory", "build_exploration",
+    "stack_transitions",
+]
 
 
 class Transitions(NamedTuple):
@@ -127,10 +130,19 @@ def build_exploration(config: DQNConfig) -> EpsilonGreedy:
             decay=config.epsilon_decay,
             increment=config.epsilon_increment,
             mode=config.epsilon_mode,
+            rule=config.epsilon_rule,
+            scoring_margin=_scoring_margin(config),
         )
     return EpsilonGreedy(
         start=config.epsilon_start, minimum=config.epsilon_min, decay=config.epsilon_decay
     )
+
+
+def _scoring_margin(config: DQNConfig) -> float:
+    """The code rule's margin: scoring begins at ε ≤ ε_min + margin (the protocol's, if set)."""
+    if config.score_below_epsilon is None:
+        return 0.01
+    return max(0.0, config.score_below_epsilon - config.epsilon_min)
 
 
 def train(
@@ -277,11 +289,12 @@ def _train(config: DQNConfig, progress: bool, record_transitions: bool) -> Train
             bar.set_postfix(avg100=f"{np.mean(log.scores[-100:]):.0f}", eps=f"{epsilon:.3f}")
     bar.close()
     env.close()
-    transitions = _stack_transitions(recorded, state_dim) if record_transitions else None
+    transitions = stack_transitions(recorded, state_dim) if record_transitions else None
     return log.result(total_steps, time.perf_counter() - start_time, agent, memory, transitions)
 
 
-def _stack_transitions(recorded: list[tuple], state_dim: int) -> Transitions:
+def stack_transitions(recorded: list[tuple], state_dim: int) -> Transitions:
+    """``[(s, a, r, s', terminated), ...]`` in time order → :class:`Transitions` (arrays)."""
     columns = zip(*recorded, strict=True) if recorded else ([],) * 5
     states, actions, rewards, next_states, terminated = columns
     return Transitions(

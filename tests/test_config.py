@@ -2,7 +2,7 @@ import dataclasses
 
 import pytest
 
-from dqn_lessons.config import PAPER_CONFIGS, DQNConfig
+from dqn_lessons.config import PAPER_CONFIGS, PAPER_TEXT_CONFIGS, DQNConfig
 
 
 def test_paper_config_names():
@@ -25,7 +25,9 @@ def test_cl1_is_table_1():
 def test_variants_differ_only_where_table_1_says():
     cl1 = PAPER_CONFIGS["cl1"]
     expected = {
-        "modE": {"exploration": "modified"},  # epsilon_max = 0.1 is the default
+        # the paper's code's rule (its numbers came from the code); epsilon_max 0.1 is the default
+        "modE": {"exploration": "modified", "epsilon_rule": "code", "epsilon_mode": "geometric",
+                 "epsilon_increment": 0.1},
         "quant": {"memory": "quantile"},
         "rec4": {"memory": "cluster", "n_clusters": 4, "weighting": "reciprocal"},
         "rec8": {"memory": "cluster", "n_clusters": 8, "weighting": "reciprocal"},
@@ -40,6 +42,13 @@ def test_variants_differ_only_where_table_1_says():
             if getattr(config, f.name) != getattr(cl1, f.name) and f.name != "name"
         }
         assert differing == changes, name
+
+
+def test_modE_text_is_the_texts_rule_with_our_increment():
+    text = PAPER_TEXT_CONFIGS["modE_text"]
+    assert (text.exploration, text.epsilon_rule, text.epsilon_mode) == ("modified", "text", "linear")
+    assert text.epsilon_increment == 0.001 and text.epsilon_max == 0.1
+    assert dataclasses.replace(text, name="modE") != PAPER_CONFIGS["modE"]
 
 
 def test_frozen():

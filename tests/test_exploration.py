@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -121,3 +122,78 @@ def test_modified_epsilon_always_within_bounds(minimum, spread, increment, mode,
             assert minimum <= value <= 1.0
             assert value <= max(eps.base_epsilon / 0.95 + 1e-12, maximum)
         eps.end_episode(score)
+
+
+# -- the paper's code rule (kaoulis/clusteredDQN, ModEorQuantsAgent.py) ---------------------
+
+
+def code_rule(**kwargs):
+    settings = dict(start=0.02, minimum=0.001, maximum=0.1, decay=0.5, increment=0.1,
+                    mode="geometric", rule="code")
+    return ModifiedEpsilonGreedy(**{**settings, **kwargs})
+
+
+def test_code_rule_hand_worked_sequence():
+    eps = code_rule()
+    # Episode 1 begins with base 0.02 > 0.001 + 0.01: not scored, the plain decay.
+    assert not eps.scoring
+    assert [eps.step(0), eps.step(1)] == [0.02, 0.01]
+    eps.end_episode(2)  # base is now 0.005 <= 0.011: the next episode is scored
+    assert eps.scoring and eps.epsilon == 0.005
+    # Episode 2, the first scored one: i > (0 + i) / (1 + 1) from the first step; x1.1 per step,
+    # and the base no longer decays.
+    got = [eps.step(t) for t in range(3)]
+    np.testing.assert_allclose(got, [0.0055, 0.00605, 0.006655])
+    assert eps.base_epsilon == 0.005
+    eps.end_episode(3)  # back to the minimum, and the minimum is the new base
+    assert eps.epsilon == eps.base_epsilon == 0.001
+    # Episode 3: i=1: 1 > (3 + 1) / 3? no.  i=2: 2 > 5/3, yes.  i=3: 3 > 6/3, yes.
+    np.testing.assert_allclose([eps.step(t) for t in range(3)], [0.001, 0.0011, 0.00121])
+    assert eps.average_score == 3.0  # the scored episodes only
+
+
+def test_code_rule_averages_only_the_scored_episodes():
+    # The example: 50 random episodes of 22 steps, then 10 of 300. The text rule
+    # averages all 60 (68.3); the code's average is over the scored ten only (300).
+    text = ModifiedEpsilonGreedy(start=1.0, minimum=0.001, decay=0.0)
+    code = code_rule(start=1.0, decay=0.0)
+    for score in [22] * 50:
+        text.end_episode(score)
+        code.end_episode(score)
+    code._base = 0.005  # as if the base had decayed by now (decay is 0 here to keep it simple)
+    code.end_episode(22)  # one more unscored episode; the next one is scored
+    for score in [300] * 10:
+        text.end_episode(score)
+        code.end_episode(score)
+    assert round(text.average_score, 1) == round((22 * 50 + 3000) / 60, 1)
+    assert code.average_score == 300.0
+
+
+def test_code_rule_no_rise_before_scoring_even_past_the_average():
+    eps = code_rule(start=0.5, decay=0.001)
+    plain = EpsilonGreedy(start=0.5, minimum=0.001, decay=0.001)
+    for _ in range(5):
+        got = [eps.step(t) for t in range(100)]
+        assert got == [plain.step(t) for t in range(100)]
+        eps.end_episode(100)
+        plain.end_episode(100)
+    assert not eps.scoring
+
+
+def test_code_rule_may_overshoot_the_maximum_by_one_step():
+    eps = code_rule(start=0.01, decay=0.0, maximum=0.02)
+    trace = [eps.step(t) for t in range(20)]
+    assert max(trace) > 0.02  # 0.0195 x 1.1
+    over = [e for e in trace if e >= 0.02]
+    assert len(set(over)) == 1  # it stops rising once at or above the maximum
+    text = ModifiedEpsilonGreedy(start=0.01, minimum=0.001, maximum=0.02, decay=0.0,
+                                 increment=0.1, mode="geometric")
+    text.end_episode(1)
+    assert max(text.step(t) for t in range(20)) == 0.02  # the text rule is capped
+
+
+@pytest.mark.parametrize("kwargs, name", [(dict(rule="paper"), "rule"),
+                                          (dict(scoring_margin=2.0), "scoring_margin")])
+def test_code_rule_bad_input(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        ModifiedEpsilonGreedy(**kwargs)
