@@ -1,6 +1,8 @@
-"""Command line: ``python -m dqn_lessons {reproduce,report,train} ...`` (``--help`` for each).
+"""Command line: ``python -m dqn_lessons {reproduce,verify,report,train,exercises} ...``
+(``--help`` for each).
 
     python -m dqn_lessons reproduce --seeds 10 --out results/paper      # the full grid
+    python -m dqn_lessons verify results/paper --sample 2               # re-run, compare
     python -m dqn_lessons report results/paper                          # table + figures
     python -m dqn_lessons train --config norm8 --seed 3                 # one run
 """
@@ -75,6 +77,25 @@ def build_parser() -> argparse.ArgumentParser:
                      help="seeds trained together by train_many (default 10)")
     rep.add_argument("--quick", action="store_true", help="tiny budgets (a smoke run)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rep.add_argument("--force", action="store_true",
+                     help="rerun runs whose files exist (each file is replaced atomically)")
+    rep.add_argument("--allow-dirty", action="store_true",
+                     help="run even if the working tree has uncommitted changes (the files "
+                          "record git_clean=false)")
+
+    ver = commands.add_parser(
+        "verify", help="re-run stored runs from their files and check the scores match exactly",
+        description="Re-run (config, seed) pairs of a results folder from the config stored in "
+        "each file and compare the scores exactly; exit 1 on any mismatch. A full-length run "
+        "takes minutes (results/paper/README.md says how long).",
+    )
+    ver.add_argument("results", type=Path, help="the results folder")
+    ver.add_argument("--configs", type=lambda t: [n for n in t.replace(",", " ").split() if n],
+                     default=None, help="configs to check (default: all in the folder)")
+    ver.add_argument("--sample", type=_positive, default=None,
+                     help="check the first N seeds of each config (default: all)")
+    ver.add_argument("--workers", type=_positive, default=1,
+                     help="worker processes, one config per task (default 1)")
 
     report = commands.add_parser(
         "report", help="summary table and figures of a results folder",
@@ -96,6 +117,17 @@ def build_parser() -> argparse.ArgumentParser:
     one.add_argument("--out", type=Path, default=None,
                      help="also write the result file into this results folder")
     one.add_argument("--quick", action="store_true", help="tiny budgets (a smoke run)")
+
+    ex = commands.add_parser(  # dqn_lessons/editions.py
+        "exercises", help="write the learner's edition (solutions cleared) of the notebooks",
+        description="Copy every notebook of the teacher's edition with each region from "
+        "'### BEGIN SOLUTION' to '### END SOLUTION' replaced by nbgrader's stub "
+        "(# YOUR CODE HERE / raise NotImplementedError()) and outputs cleared.",
+    )
+    ex.add_argument("--out", type=Path, required=True,
+                    help="the learner's edition's folder (the course commits it as exercises)")
+    ex.add_argument("--src", type=Path, default=Path("notebooks"),
+                    help="the teacher's edition's folder (default notebooks)")
     return parser
 
 
@@ -106,23 +138,75 @@ def main(argv: list[str] | None = None) -> int:
         return _reproduce(args, _command_line(argv))
     if args.command == "report":
         return _report(args)
+    if args.command == "verify":
+        return _verify(args)
+    if args.command == "exercises":
+        from .editions import exercises_command
+
+        return exercises_command(args)
     return _train_one(args, _command_line(argv))
 
 
 def _reproduce(args, command: str) -> int:
-    from .experiments import default_executor, run_grid
+    from .experiments import default_executor, git_state, present_runs, run_grid
 
     seeds = range(args.first_seed, args.first_seed + args.seeds)
+    total = len(args.configs) * len(seeds)
+    present = present_runs(args.configs, seeds, args.out)
+    if present == total and not args.force:
+        print(f"{present} of {total} runs present in {args.out}, nothing to do; `--force` "
+              f"reruns, `python -m dqn_lessons verify {args.out}` checks")
+        return 0
+    commit, clean = git_state(exclude=args.out)
+    if clean is False and not args.allow_dirty:
+        print(f"error: the working tree of commit {commit[:12]} has uncommitted changes (the "
+              f"results folder aside): shipped results must come from a commit. Commit first, "
+              f"or pass --allow-dirty (the files then record git_clean=false).", file=sys.stderr)
+        return 2
+    todo = total if args.force else total - present
+    print(f"{present} of {total} runs present in {args.out}; running {todo}"
+          + (" (--force: rerunning all)" if args.force else ""))
     executor = default_executor(args.workers)
     try:
-        paths = run_grid(
+        run_grid(
             args.configs, seeds, args.out, executor=executor, progress=not args.no_progress,
             quick=args.quick, seeds_per_task=args.seeds_per_task, command=command,
+            force=args.force,
         )
     finally:
         executor.shutdown(cancel_futures=True)
-    print(f"{len(paths)} result files in {args.out}")
+    print(f"wrote {todo} result files; {total} of {total} runs present in {args.out}")
     return 0
+
+
+def _verify(args) -> int:
+    import time
+
+    from .experiments import default_executor, verify_runs
+
+    start = time.perf_counter()
+    executor = default_executor(args.workers) if args.workers > 1 else None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            checked = verify_runs(args.results, configs=args.configs, sample=args.sample,
+                                  executor=executor)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    finally:
+        if executor is not None:
+            executor.shutdown(cancel_futures=True)
+    for v in checked:
+        commit = (v.meta.get("git_commit") or "unknown")[:12]
+        clean = {True: "clean", False: "DIRTY tree", None: "tree state not recorded"}[
+            v.meta.get("git_clean")
+        ]
+        print(f"{v.name:>14s} seed {v.seed:<3d} {v.detail}  [made at {commit}, {clean}]")
+    mismatches = sum(not v.match for v in checked)
+    print(f"{len(checked) - mismatches} of {len(checked)} runs match exactly "
+          f"({time.perf_counter() - start:.0f} s)")
+    return 1 if mismatches else 0
 
 
 def _report(args) -> int:

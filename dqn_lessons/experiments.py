@@ -1,12 +1,15 @@
 """Reproducing the paper's comparison: the protocol, the grid runner and its result files.
 
-**Protocol** (the paper's public code, DESIGN.md): learning starts after 1000 stored
-transitions; an episode is *scored* once the base ε has decayed to ε_min + 0.01 (≈ 5500 steps
-into a run); a run lasts for 1000 scored episodes and its score is the mean episode length
-over them. A run whose agent keeps reaching 4000 steps would take up to 4 million steps, so
+**Protocol** (the paper's public code, github.com/kaoulis/clusteredDQN,
+``ModEorQuantsAgent.py`` and ``analysis.R``): learning starts after 1000 stored transitions; an
+episode is *scored* once the base ε has decayed to ε_min + 0.01 (≈ 5500 steps into a run); a run
+lasts for 1000 scored episodes and its score is the mean episode length over them. (The code
+itself stops when its scored-episode counter reaches 1000, having played 999 scored episodes,
+and its R script drops the row e = 0; we score 1000 — a difference of one episode in a
+thousand.) A run whose agent keeps reaching 4000 steps would take up to 4 million steps, so
 each run is capped at :data:`STEP_CAP` environment steps; a capped run is marked
-``complete=False`` and scored on the episodes it finished (none of the shipped runs needed
-it — see ``results/paper/README.md``).
+``complete=False`` and scored on the episodes it finished (``results/paper/README.md`` says
+which shipped runs reached the cap).
 
 **Runner**: :func:`run_grid` trains every (config, seed) pair, one JSON file per pair, written
 atomically (a temporary file, then a rename) by the parent process as soon as its group of
@@ -40,11 +43,11 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from . import __version__
-from .config import BEYOND_CONFIGS, PAPER_CONFIGS, DQNConfig
+from .config import BEYOND_CONFIGS, PAPER_CONFIGS, PAPER_TEXT_CONFIGS, DQNConfig
 from .seeding import check_seeds
 
-KNOWN_CONFIGS = {**PAPER_CONFIGS, **BEYOND_CONFIGS}
-"""Every config the runner knows by name: Table 1's seven and lesson 09's."""
+KNOWN_CONFIGS = {**PAPER_CONFIGS, **PAPER_TEXT_CONFIGS, **BEYOND_CONFIGS}
+"""Every config the runner knows by name: Table 1's seven, the text's modE and lesson 09's."""
 
 __all__ = [
     "SCORED_EPISODES",
@@ -55,6 +58,10 @@ __all__ = [
     "quick_config",
     "resolve_configs",
     "run_grid",
+    "present_runs",
+    "verify_runs",
+    "Verification",
+    "git_state",
     "load_results",
     "load_run",
     "save_result",
@@ -109,7 +116,8 @@ class Run:
         steps: environment steps; seconds: wall time of its group of seeds until it finished.
         learning_started, scoring_started: episode indices (-1: never).
         complete: False if the run hit its step cap before its scored episodes were done.
-        meta: package version, git commit, command, creation time.
+        meta: package version, git commit, whether the tree was clean (``git_clean``; None
+            in files made before it was recorded), command, creation time.
     """
 
     name: str
@@ -167,15 +175,37 @@ def run_path(out_dir: Path, name: str, seed: int) -> Path:
     return Path(out_dir) / name / f"seed-{seed:04d}.json"
 
 
-def _git_commit() -> str | None:
+def _git(*args: str, cwd: Path) -> str | None:
     try:
         out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-            text=True, timeout=5, check=True,
+            ["git", *args], cwd=cwd, capture_output=True, text=True, timeout=10, check=True
         )
     except (OSError, subprocess.SubprocessError):
         return None
-    return out.stdout.strip() or None
+    return out.stdout
+
+
+def git_state(exclude: str | os.PathLike | None = None) -> tuple[str | None, bool | None]:
+    """The package's git commit and whether its working tree is clean.
+
+    Clean means: no tracked file modified and no untracked file, apart from those under
+    ``exclude`` (the results folder a grid is writing into). ``(None, None)`` outside git.
+    """
+    here = Path(__file__).parent
+    commit = (_git("rev-parse", "HEAD", cwd=here) or "").strip() or None
+    top = (_git("rev-parse", "--show-toplevel", cwd=here) or "").strip()
+    if commit is None or not top:
+        return commit, None
+    pathspec = ["--", "."]
+    if exclude is not None:
+        excluded = Path(os.path.abspath(exclude))
+        try:
+            relative = excluded.relative_to(Path(top).resolve())
+            pathspec.append(f":(exclude){relative.as_posix()}")
+        except ValueError:
+            pass  # the results folder is outside the repository
+    status = _git("status", "--porcelain", *pathspec, cwd=Path(top))
+    return commit, None if status is None else status.strip() == ""
 
 
 def _config_to_dict(config: DQNConfig) -> dict:
@@ -216,15 +246,21 @@ def _result_record(result, meta: dict) -> dict:
     }
 
 
-def run_meta(command: str) -> dict:
-    """What every result file records about how it was made."""
-    return {"package_version": __version__, "git_commit": _git_commit(), "command": command}
+def run_meta(command: str, out_dir: str | os.PathLike | None = None) -> dict:
+    """What every result file records about how it was made: the package version, the git
+    commit, whether the working tree was clean (``git_clean``; the results folder itself does
+    not count) and the command."""
+    commit, clean = git_state(exclude=out_dir)
+    return {
+        "package_version": __version__, "git_commit": commit, "git_clean": clean,
+        "command": command,
+    }
 
 
 def save_result(result, out_dir: str | os.PathLike, command: str) -> Path:
     """Write one :class:`~dqn_lessons.train.TrainResult` into a results folder (atomically)."""
     created = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    record = _result_record(result, {**run_meta(command), "created": created})
+    record = _result_record(result, {**run_meta(command, out_dir), "created": created})
     path = run_path(Path(out_dir), record["name"], record["seed"])
     write_atomically(path, record)
     return path
@@ -270,7 +306,7 @@ def load_run(path: str | os.PathLike) -> Run:
             len(scores) == len(epsilons) == len(losses)
         ):
             raise ValueError("scores, epsilons and losses must be 1-D lists of one length")
-        meta_keys = ("package_version", "git_commit", "command", "created")
+        meta_keys = ("package_version", "git_commit", "git_clean", "command", "created")
         return Run(
             name=str(record["name"]),
             seed=int(record["seed"]),
@@ -387,6 +423,7 @@ def run_grid(
     quick: bool = False,
     seeds_per_task: int = 10,
     command: str | None = None,
+    force: bool = False,
 ) -> list[Path]:
     """Run every (config, seed) pair under the protocol; skip pairs already on disk.
 
@@ -403,6 +440,8 @@ def run_grid(
         quick: tiny budgets through the same code (CI, quick mode).
         seeds_per_task: seeds trained together in one task (``train_many``).
         command: recorded in each file (the CLI passes its own command line).
+        force: rerun pairs whose files exist too (each file is replaced atomically when its
+            group finishes, so an interrupted forced run leaves old or new files, never half).
 
     Returns:
         The paths of all requested runs' files (existing and new), in (config, seed) order.
@@ -414,11 +453,12 @@ def run_grid(
     out_dir = Path(out_dir)
     prepare = quick_config if quick else protocol_config
     meta = run_meta(
-        command or f"run_grid(configs={[c.name for c in configs]}, seeds={seeds}, quick={quick})"
+        command or f"run_grid(configs={[c.name for c in configs]}, seeds={seeds}, quick={quick})",
+        out_dir,
     )
     tasks = []
     for config in configs:
-        missing = [s for s in seeds if not run_path(out_dir, config.name, s).exists()]
+        missing = [s for s in seeds if force or not run_path(out_dir, config.name, s).exists()]
         for start in range(0, len(missing), seeds_per_task):
             tasks.append((prepare(config), missing[start : start + seeds_per_task]))
 
@@ -439,3 +479,129 @@ def run_grid(
             executor.shutdown(cancel_futures=True)
         bar.close()
     return [run_path(out_dir, c.name, s) for c in configs for s in seeds]
+
+
+def present_runs(configs, seeds: Iterable[int], out_dir: str | os.PathLike) -> int:
+    """How many of the requested (config, seed) result files already exist in ``out_dir``."""
+    names = [c.name for c in resolve_configs(configs)]
+    return sum(run_path(Path(out_dir), n, s).exists() for n in names for s in check_seeds(seeds))
+
+
+# ----------------------------------------------------------------------------------------------
+# Verify, don't trust
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Verification:
+    """The outcome of re-running one stored run.
+
+    Attributes:
+        name, seed: the run.
+        match: the re-run's scores equal the stored ones exactly (and so do steps and the
+            episode where scoring began).
+        detail: a sentence: the score, or where the two first differ.
+        meta: the stored file's metadata (commit, clean tree, version, command).
+    """
+
+    name: str
+    seed: int
+    match: bool
+    detail: str
+    meta: dict
+
+
+def _verify_group(config: DQNConfig, seeds: Sequence[int]) -> list[dict]:
+    """Re-run stored runs of one config (top-level: pickled by process pools)."""
+    from .batched import train_many
+
+    return [
+        {"scores": r.scores.tolist(), "steps": int(r.steps),
+         "scoring_started": int(r.scoring_started)}
+        for r in train_many(config, seeds, progress=False)
+    ]
+
+
+def _compare(run: Run, fresh: dict) -> Verification:
+    stored, again = run.scores.tolist(), fresh["scores"]
+    if stored == again and run.steps == fresh["steps"] and (
+        run.scoring_started == fresh["scoring_started"]
+    ):
+        detail = f"match: {len(stored)} episodes, {run.steps:,} steps"
+        if run.scored.size:
+            detail += f", score {run.score:.1f}"
+        return Verification(run.name, run.seed, True, detail, run.meta)
+    first = next(
+        (i for i, (a, b) in enumerate(zip(stored, again, strict=False)) if a != b),
+        min(len(stored), len(again)),
+    )
+    detail = (
+        f"MISMATCH: {len(stored)} stored episodes vs {len(again)} re-run, first difference at "
+        f"episode {first}"
+    )
+    if first < min(len(stored), len(again)):
+        detail += f" ({stored[first]} stored vs {again[first]} re-run)"
+    return Verification(run.name, run.seed, False, detail, run.meta)
+
+
+def verify_runs(
+    path: str | os.PathLike,
+    configs: Iterable[str] | None = None,
+    sample: int | None = None,
+    executor: concurrent.futures.Executor | None = None,
+    progress: bool = False,
+) -> list[Verification]:
+    """Re-run stored runs from the config saved in their files; compare the scores exactly.
+
+    Args:
+        path: a results folder (as written by :func:`run_grid`).
+        configs: names of the configs to check (default: every config in the folder).
+        sample: check only the first ``sample`` seeds of each config (default: all).
+        executor: runs one task per config (default: in this process, one after another).
+        progress: a ``tqdm.auto`` bar over configs.
+
+    Returns:
+        One :class:`Verification` per checked run, in (config, seed) order.
+
+    Raises:
+        ValueError: for a missing folder, an unknown config name or a bad ``sample``.
+    """
+    results = load_results(path)
+    if configs is not None:
+        configs = list(configs)
+        unknown = [c for c in configs if c not in results]
+        if unknown:
+            raise ValueError(
+                f"configs: no runs of {', '.join(unknown)} in {path}; present: "
+                f"{', '.join(results) or 'none'}"
+            )
+    else:
+        configs = list(results)
+    if sample is not None and (isinstance(sample, bool) or not isinstance(sample, int)
+                               or sample < 1):
+        raise ValueError(f"sample must be an int >= 1, got {sample!r}")
+    groups = []
+    for name in configs:
+        runs = results[name][:sample] if sample else results[name]
+        base = runs[0].config
+        stray = [r.seed for r in runs if replace(r.config, seed=base.seed) != base]
+        if stray:  # runs of one name with different configs: re-run them one by one
+            groups.extend((r.config, [r]) for r in runs)
+        else:
+            groups.append((base, runs))
+    verifications: list[Verification] = []
+    bar = tqdm(total=len(groups), desc="verify", disable=not progress, unit="config")
+    if executor is None:
+        outcomes = [_verify_group(cfg, [r.seed for r in runs]) for cfg, runs in groups]
+        bar.update(len(groups))
+    else:
+        futures = [executor.submit(_verify_group, cfg, [r.seed for r in runs])
+                   for cfg, runs in groups]
+        outcomes = []
+        for future in futures:
+            outcomes.append(future.result())
+            bar.update(1)
+    bar.close()
+    for (_, runs), fresh in zip(groups, outcomes, strict=True):
+        verifications.extend(_compare(run, again) for run, again in zip(runs, fresh, strict=True))
+    return verifications

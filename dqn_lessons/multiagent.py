@@ -51,7 +51,7 @@ from .config import DQNConfig
 from .envs import make_cartpole
 from .plots.training import feature_coverage, memory_states
 from .seeding import as_generator, child_seed
-from .train import EpisodeLog, TrainResult, _stack_transitions, build_exploration, build_memory
+from .train import EpisodeLog, TrainResult, build_exploration, build_memory, stack_transitions
 
 __all__ = ["MEMORY_MODES", "agent_scores", "memory_coverage", "shared_memory_seed", "train_shared"]
 
@@ -221,7 +221,7 @@ def _train_shared(
     results = []
     for a in agents:
         a.env.close()
-        transitions = _stack_transitions(a.recorded, state_dim) if record else None
+        transitions = stack_transitions(a.recorded, state_dim) if record else None
         results.append(a.log.result(a.steps, a.seconds, a.agent, a.memory, transitions))
     return results
 

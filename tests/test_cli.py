@@ -1,3 +1,4 @@
+import json
 import subprocess
 import sys
 
@@ -7,7 +8,7 @@ from dqn_lessons.__main__ import main
 
 
 def test_help_for_every_command():
-    for args in ([], ["reproduce"], ["report"], ["train"]):
+    for args in ([], ["reproduce"], ["verify"], ["report"], ["train"]):
         out = subprocess.run([sys.executable, "-m", "dqn_lessons", *args, "--help"],
                              capture_output=True, text=True, check=True)
         assert "usage: python -m dqn_lessons" in out.stdout
@@ -16,7 +17,7 @@ def test_help_for_every_command():
 def test_reproduce_then_report(tmp_path, capsys):
     out = tmp_path / "results"
     assert main(["reproduce", "--configs", "cl1,modE", "--seeds", "2", "--out", str(out),
-                 "--quick", "--workers", "1", "--no-progress"]) == 0
+                 "--quick", "--workers", "1", "--no-progress", "--allow-dirty"]) == 0
     files = sorted(p.name for p in out.rglob("*.json"))
     assert files == sorted(["seed-0000.json", "seed-0001.json"] * 2)
     assert "python -m dqn_lessons reproduce --configs cl1,modE" in (
@@ -65,8 +66,77 @@ def test_train_command_equals_the_grids_run(tmp_path):
     from dqn_lessons.experiments import load_run
 
     main(["reproduce", "--configs", "quant", "--seeds", "2", "--out", str(tmp_path / "grid"),
-          "--quick", "--workers", "1", "--no-progress"])
+          "--quick", "--workers", "1", "--no-progress", "--allow-dirty"])
     main(["train", "--config", "quant", "--seed", "1", "--quick", "--out", str(tmp_path / "one")])
     grid_run = load_run(tmp_path / "grid" / "quant" / "seed-0001.json")
     single = load_run(tmp_path / "one" / "quant" / "seed-0001.json")
     assert grid_run.scores.tolist() == single.scores.tolist()
+
+
+def quick_grid(out, *extra):
+    return main(["reproduce", "--configs", "cl1,norm4", "--seeds", "2", "--out", str(out),
+                 "--quick", "--workers", "1", "--no-progress", "--allow-dirty", *extra])
+
+
+def test_reproduce_says_what_is_present_and_force_reruns(tmp_path, capsys):
+    out = tmp_path / "results"
+    assert quick_grid(out) == 0
+    assert "0 of 4 runs present" in capsys.readouterr().out
+    before = (out / "cl1" / "seed-0001.json").read_text()
+    assert quick_grid(out) == 0
+    printed = capsys.readouterr().out
+    assert "4 of 4 runs present" in printed and "nothing to do" in printed
+    assert "--force" in printed and "verify" in printed
+    assert quick_grid(out, "--force") == 0
+    assert "running 4 (--force" in capsys.readouterr().out
+    after = (out / "cl1" / "seed-0001.json").read_text()
+    assert json.loads(after)["scores"] == json.loads(before)["scores"]
+    assert json.loads(after)["created"] >= json.loads(before)["created"]
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_reproduce_refuses_a_dirty_tree(tmp_path, capsys, monkeypatch):
+    import dqn_lessons.experiments as experiments
+
+    monkeypatch.setattr(experiments, "git_state", lambda exclude=None: ("0123456789abcdef", False))
+    argv = ["reproduce", "--configs", "cl1", "--seeds", "1", "--out", str(tmp_path), "--quick",
+            "--workers", "1", "--no-progress"]
+    assert main(argv) == 2
+    assert "uncommitted changes" in capsys.readouterr().err
+    assert not list(tmp_path.rglob("*.json"))
+
+
+def test_result_files_record_the_tree_state(tmp_path):
+    from dqn_lessons.experiments import git_state, load_run
+
+    quick_grid(tmp_path)
+    meta = load_run(tmp_path / "cl1" / "seed-0000.json").meta
+    commit, clean = git_state(exclude=tmp_path)
+    assert meta["git_commit"] == commit and meta["git_clean"] == clean
+    assert meta["package_version"]
+
+
+def test_verify_matches_and_catches_a_changed_file(tmp_path, capsys):
+    quick_grid(tmp_path)
+    capsys.readouterr()
+    assert main(["verify", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "4 of 4 runs match exactly" in printed and printed.count("match:") == 4
+    assert main(["verify", str(tmp_path), "--configs", "norm4", "--sample", "1"]) == 0
+    assert "1 of 1 runs match exactly" in capsys.readouterr().out
+    # a tampered copy (in this test's folder only) must be caught
+    path = tmp_path / "cl1" / "seed-0001.json"
+    record = json.loads(path.read_text())
+    record["scores"][3] += 1
+    path.write_text(json.dumps(record))
+    assert main(["verify", str(tmp_path), "--configs", "cl1"]) == 1
+    printed = capsys.readouterr().out
+    assert "MISMATCH" in printed and "episode 3" in printed and "1 of 2 runs match" in printed
+
+
+def test_verify_bad_input(tmp_path, capsys):
+    assert main(["verify", str(tmp_path / "none")]) == 2
+    assert "not a directory" in capsys.readouterr().err
+    quick_grid(tmp_path)
+    assert main(["verify", str(tmp_path), "--configs", "rec8"]) == 2
+    assert "no runs of rec8" in capsys.readouterr().err
