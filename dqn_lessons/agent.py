@@ -32,7 +32,9 @@ from .memory import Batch
 from .networks import QNetwork
 from .seeding import child_seed
 
-__all__ = ["DQNAgent", "apply_gradient_step", "target_network_values", "torch_threads"]
+__all__ = [
+    "DQNAgent", "apply_gradient_step", "bootstrap_targets", "target_network_values", "torch_threads",
+]
 
 
 @contextmanager
@@ -65,6 +67,20 @@ def target_network_values(
             return q_next_target.max(dim=-1).values
         best = online(next_states).argmax(dim=-1, keepdim=True)
         return q_next_target.gather(-1, best).squeeze(-1)
+
+
+def bootstrap_targets(rewards, next_values, terminated, gamma: float):
+    """The one-step target y = r + γ (1 − terminated) · next_values.
+
+    ``next_values`` is the value of s′ (max_a′ Q(s′, a′), or a target network's estimate).
+    Only ``terminated`` stops the bootstrap: a time-limit truncation is stored as
+    ``terminated = 0`` and keeps its next state's value. Works on numpy arrays and torch
+    tensors of any shape (float32 for the agent's (B,) batches).
+
+    >>> bootstrap_targets(np.array([1.0, 0.0]), np.array([10.0, 10.0]), np.array([0.0, 1.0]), 0.9)
+    array([10.,  0.])
+    """
+    return rewards + gamma * (1.0 - terminated) * next_values
 
 
 def apply_gradient_step(learner, loss: torch.Tensor) -> None:
@@ -138,7 +154,7 @@ class DQNAgent:
         next_states = torch.from_numpy(batch.next_states)
         actions = torch.from_numpy(batch.actions).unsqueeze(1)
         rewards = torch.from_numpy(batch.rewards)
-        not_done = 1.0 - torch.from_numpy(batch.terminated)
+        terminated = torch.from_numpy(batch.terminated)
 
         if self.target is None:
             # One forward for Q(s) and Q(s'): the target network *is* the online network.
@@ -148,7 +164,7 @@ class DQNAgent:
         else:
             q = self.online(states)
             next_value = target_network_values(next_states, self.online, self.target, self.double_dqn)
-        target = rewards + self.gamma * not_done * next_value
+        target = bootstrap_targets(rewards, next_value, terminated, self.gamma)
         td_errors = q.gather(1, actions).squeeze(1) - target
         if batch.weights is None:
             loss = torch.mean(td_errors**2)

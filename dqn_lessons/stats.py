@@ -1,13 +1,17 @@
 """Statistics over seeds: how sure can we be that one replay memory beats another?
 
-The paper compares its memories with one unseeded run each, and its two plain-DQN runs (236
-and 265) differ by as much as its best variant's gain. This module turns many runs per
+The paper compares its memories with a single run each (its code fixes the seed of the
+environment and of the random actions, 7, but not that of the network's initial weights or of
+the ε draws, so a rerun gives a different score), and its two plain-DQN runs (236 and 265)
+differ by as much as its best variant's gain. This module turns many runs per
 configuration into estimates with confidence intervals, following Agarwal et al. (2021),
 "Deep Reinforcement Learning at the Edge of the Statistical Precipice":
 
 - :func:`mean_ci`: the mean of the run scores with a bootstrap confidence interval;
-- :func:`iqm` / :func:`iqm_ci`: the interquartile mean (the mean of the middle 50 % of runs),
-  less sensitive to one lucky or unlucky seed than the mean;
+- :func:`iqm` / :func:`iqm_ci`: the interquartile mean, ``scipy.stats.trim_mean(x, 0.25)``:
+  sort the n run scores, cut ``floor(n / 4)`` from each end and average the rest (for 10 runs:
+  cut 2 + 2, average the middle 6; "the middle 50 %" only when 4 divides n), less sensitive
+  to one lucky or unlucky seed than the mean;
 - :func:`difference_ci`: variant mean − baseline mean, with a two-sample bootstrap interval;
 - :func:`probability_of_improvement`: the chance that a random run of the variant scores higher
   than a random run of the baseline (ties count half), with a bootstrap interval;
@@ -19,7 +23,9 @@ function here takes plain numbers (a 1-D array of run scores per configuration),
 depend on how the runs were produced or stored.
 
 **Bootstrap details.** Intervals come from :func:`scipy.stats.bootstrap` with the
-bias-corrected and accelerated ("BCa") method. When BCa cannot be computed (all runs equal, or
+bias-corrected and accelerated ("BCa") method (:func:`mean_ci` also offers the plain
+``method="percentile"`` interval, the one lesson 08 has learners write by hand). When BCa
+cannot be computed (all runs equal, or
 every resample giving the same statistic, e.g. a probability of improvement of exactly 1), the
 interval falls back to the "percentile" method; :attr:`Estimate.method` says which one was used.
 Resampling is random, so every function takes a ``seed`` (an int, a ``numpy.random.Generator``
@@ -195,10 +201,14 @@ def _bootstrap(
     confidence: float,
     n_resamples: int,
     seed: SeedLike,
+    method: str = "BCa",
 ) -> Estimate:
-    """The statistic on ``samples`` with a BCa interval, or a percentile one if BCa fails."""
+    """The statistic on ``samples`` with a BCa interval (or a percentile one if BCa fails),
+    or with a percentile interval when ``method="percentile"``."""
     confidence = _check_confidence(confidence)
     n_resamples = _check_resamples(n_resamples)
+    if method not in ("BCa", "percentile"):
+        raise ValueError(f"method must be 'BCa' or 'percentile', got {method!r}")
     rng = as_generator(seed)
     point = float(statistic(*samples, axis=-1))
     common = dict(vectorized=True, paired=False, confidence_level=confidence, axis=-1)
@@ -214,11 +224,10 @@ def _bootstrap(
             statistic,
             n_resamples=n_resamples,
             batch=batch,
-            method="BCa",
+            method=method,
             rng=rng,
             **common,
         )
-        method = "BCa"
         low, high = (float(b) for b in result.confidence_interval)
         if not (math.isfinite(low) and math.isfinite(high)):
             # Reuse the same bootstrap distribution (no new resamples) for the percentile CI.
@@ -239,22 +248,32 @@ def _bootstrap(
 
 
 def mean_ci(
-    values, confidence: float = 0.95, n_resamples: int = 10_000, seed: SeedLike = 0
+    values,
+    confidence: float = 0.95,
+    n_resamples: int = 10_000,
+    seed: SeedLike = 0,
+    method: str = "BCa",
 ) -> Estimate:
     """The mean of run scores with a bootstrap confidence interval.
+
+    The percentile interval (``method="percentile"``) resamples the n scores with replacement
+    ``n_resamples`` times and takes the ``(1 - confidence) / 2`` and ``(1 + confidence) / 2``
+    quantiles of the resample means; BCa (the default) shifts those two quantile levels to
+    correct for the bias and skew of the resample means.
 
     Args:
         values: ``(n,)`` run scores, n >= 2, finite.
         confidence: the confidence level, in (0, 1).
         n_resamples: bootstrap resamples.
         seed: an int, a ``numpy.random.Generator`` or None (not reproducible).
+        method: ``"BCa"`` or ``"percentile"``.
 
     Returns:
         An :class:`Estimate` of the mean.
 
     Raises:
-        ValueError: for fewer than 2 runs, non-finite values, a confidence outside (0, 1) or
-            ``n_resamples`` < 1 (the message names the parameter).
+        ValueError: for fewer than 2 runs, non-finite values, a confidence outside (0, 1),
+            ``n_resamples`` < 1 or an unknown method (the message names the parameter).
 
     >>> est = mean_ci([236.0, 265.0, 250.0, 241.0])
     >>> est.estimate, est.n, est.low < 248.0 < est.high
@@ -267,14 +286,16 @@ def mean_ci(
     ValueError: values: need at least 2 runs for a confidence interval, got 1
     """
     array = _check_values("values", values, minimum=2)
-    return _bootstrap((array,), _mean, confidence, n_resamples, seed)
+    return _bootstrap((array,), _mean, confidence, n_resamples, seed, method)
 
 
 def iqm(values) -> float:
-    """The interquartile mean: the mean of the middle 50 % of the values.
+    """The interquartile mean: the mean of what is left after trimming a quarter from each end.
 
-    It is ``scipy.stats.trim_mean(values, 0.25)``: a quarter of the values is cut from each end
-    (rounded down, so with fewer than 4 runs nothing is cut and it equals the mean).
+    It is ``scipy.stats.trim_mean(values, 0.25)``: the values are sorted and ``floor(n / 4)``
+    are cut from each end, the rest averaged. That is exactly the middle 50 % only when 4
+    divides n: of 10 runs it cuts 2 + 2 and averages the middle 6; with fewer than 4 runs
+    nothing is cut and it equals the mean.
 
     Args:
         values: ``(n,)`` run scores, n >= 1, finite.
@@ -289,6 +310,8 @@ def iqm(values) -> float:
     4.5
     >>> iqm([10, 20])
     15.0
+    >>> iqm([1, 2, 3, 4, 5, 6, 7, 8, 9, 100])  # 10 runs: the mean of 3 .. 8, the middle 6
+    5.5
     """
     array = _check_values("values", values)
     return float(_iqm(array))

@@ -3,10 +3,15 @@
 Lessons 01 and 02 use this module. Both algorithms rest on the Bellman optimality equation,
 which the paper writes (§II-A) as ``V(s_t) = max_a (R(a, s_t) + γ V(s_{t+1}))``:
 
+* ``policy_evaluation`` computes the values of a *given* policy from the Bellman expectation
+  equation (an average over the policy's actions in place of the max).
 * ``value_iteration`` knows the model (gymnasium's toy-text table ``env.unwrapped.P``) and
   applies the Bellman backup to every state at once until the values stop changing.
 * ``q_learning`` does not know the model; it samples transitions from the environment and
-  moves one table entry at a time towards ``r + γ max_a' Q(s', a')`` (the paper's Q equation).
+  moves one table entry at a time towards ``r + γ max_a' Q(s', a')`` (the paper's Q equation,
+  ``td_update``).
+* ``maximisation_bias`` runs Q-learning and double Q-learning on the small MDP of Sutton &
+  Barto's §6.7 that isolates the maximisation bias of the max over noisy estimates.
 
 A transition that ends the episode (``done`` in ``P``, ``terminated`` in ``env.step``) does not
 bootstrap: nothing follows it. A time limit (``truncated``) is not such an end.
@@ -30,20 +35,27 @@ from dqn_lessons.seeding import SeedLike, as_generator, child_seed
 
 __all__ = [
     "CARTPOLE_BOUNDS",
+    "MaximisationBiasResult",
+    "PolicyEvaluationResult",
     "QLearningResult",
     "TransitionArrays",
     "ValueIterationResult",
     "bellman_backup",
     "count_visited_cells",
     "discretise",
+    "epsilon_greedy_probabilities",
     "evaluate_policy",
     "greedy_policy",
+    "maximisation_bias",
     "optimal_actions",
     "policy_agreement",
+    "policy_evaluation",
     "q_learning",
     "random_policy_observations",
+    "td_update",
     "terminal_states",
     "transition_arrays",
+    "uniform_policy",
     "value_iteration",
 ]
 
@@ -84,6 +96,20 @@ class ValueIterationResult(NamedTuple):
     deltas: np.ndarray
 
 
+class PolicyEvaluationResult(NamedTuple):
+    """What ``policy_evaluation`` returns.
+
+    Attributes:
+        V: ``float64[S]``, the state values ``V^π`` of the evaluated policy.
+        Q: ``float64[S, A]``, its action values (one backup of ``V``).
+        deltas: ``float64[n_sweeps]``, ``max_s |V_new(s) - V_old(s)|`` of every sweep.
+    """
+
+    V: np.ndarray
+    Q: np.ndarray
+    deltas: np.ndarray
+
+
 class QLearningResult(NamedTuple):
     """What ``q_learning`` returns.
 
@@ -94,6 +120,23 @@ class QLearningResult(NamedTuple):
 
     Q: np.ndarray
     returns: np.ndarray
+
+
+class MaximisationBiasResult(NamedTuple):
+    """What ``maximisation_bias`` returns (every curve is a mean over the runs).
+
+    Attributes:
+        left: ``float64[episodes]``, the fraction of runs that went *left* from A in each
+            episode (the optimal policy goes right; ε-greedy still goes left ε/2 of the time).
+        q_left: ``float64[episodes]``, the estimate ``Q(A, left)`` after each episode (for
+            double Q-learning the mean of its two tables); its true value is
+            ``γ · reward_mean``.
+        Q_A: ``float64[runs, 2]``, every run's final ``Q(A, left)`` and ``Q(A, right)``.
+    """
+
+    left: np.ndarray
+    q_left: np.ndarray
+    Q_A: np.ndarray
 
 
 def _check_unit_interval(name: str, value: float, *, low_open: bool = False) -> float:
@@ -233,14 +276,7 @@ def value_iteration(
     ([2.0, 0.0], [0, 0])
     """
     gamma = _check_unit_interval("gamma", gamma)
-    try:
-        theta = float(theta)
-    except (TypeError, ValueError):
-        theta = float("nan")
-    if not (np.isfinite(theta) and theta > 0.0):
-        raise ValueError(f"theta must be a finite number > 0, got {theta!r}")
-    if isinstance(max_sweeps, bool) or int(max_sweeps) != max_sweeps or max_sweeps < 1:
-        raise ValueError(f"max_sweeps must be an int >= 1, got {max_sweeps!r}")
+    theta = _check_threshold(theta, max_sweeps)
     arrays = transition_arrays(P)
     V = np.zeros(arrays.R.shape[0])
     deltas = []
@@ -258,6 +294,125 @@ def value_iteration(
         f"value iteration did not converge: the last sweep (of max_sweeps={max_sweeps}) still "
         f"changed V by {deltas[-1]:.3g} >= theta={theta:g}. With gamma={gamma:g} the values "
         "may be unbounded (gamma = 1 with a reward loop); lower gamma or raise max_sweeps."
+    )
+
+
+def _check_threshold(theta: float, max_sweeps: int) -> float:
+    try:
+        theta = float(theta)
+    except (TypeError, ValueError):
+        theta = float("nan")
+    if not (np.isfinite(theta) and theta > 0.0):
+        raise ValueError(f"theta must be a finite number > 0, got {theta!r}")
+    if isinstance(max_sweeps, bool) or int(max_sweeps) != max_sweeps or max_sweeps < 1:
+        raise ValueError(f"max_sweeps must be an int >= 1, got {max_sweeps!r}")
+    return theta
+
+
+def uniform_policy(n_states: int, n_actions: int) -> np.ndarray:
+    """The uniformly random policy ``π(a|s) = 1 / A`` as a probability table.
+
+    Returns:
+        ``float64[n_states, n_actions]``, every row sums to 1.
+
+    >>> uniform_policy(2, 4).tolist()
+    [[0.25, 0.25, 0.25, 0.25], [0.25, 0.25, 0.25, 0.25]]
+    """
+    for name, value in (("n_states", n_states), ("n_actions", n_actions)):
+        if isinstance(value, bool) or int(value) != value or value < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+    return np.full((int(n_states), int(n_actions)), 1.0 / int(n_actions))
+
+
+def _policy_table(policy: np.ndarray, n_states: int, n_actions: int) -> np.ndarray:
+    """A deterministic ``int[S]`` or stochastic ``float[S, A]`` policy as ``float64[S, A]``."""
+    policy = np.asarray(policy)
+    if policy.ndim == 1:
+        if (
+            policy.shape != (n_states,)
+            or not np.issubdtype(policy.dtype, np.integer)
+            or policy.min() < 0
+            or policy.max() >= n_actions
+        ):
+            raise ValueError(
+                f"policy must be ints in [0, {n_actions - 1}] of shape ({n_states},) or "
+                f"probabilities of shape ({n_states}, {n_actions}), got {policy.dtype} "
+                f"of shape {policy.shape}"
+            )
+        table = np.zeros((n_states, n_actions))
+        table[np.arange(n_states), policy] = 1.0
+        return table
+    table = np.asarray(policy, dtype=np.float64)
+    if table.shape != (n_states, n_actions):
+        raise ValueError(
+            f"policy must have shape ({n_states},) or ({n_states}, {n_actions}), got {table.shape}"
+        )
+    if not np.all(np.isfinite(table)) or table.min() < 0.0 or table.max() > 1.0:
+        raise ValueError("policy probabilities must be finite numbers in [0, 1]")
+    if not np.allclose(table.sum(axis=1), 1.0, atol=1e-8):
+        raise ValueError("policy probabilities must sum to 1 in every state (row)")
+    return table
+
+
+def policy_evaluation(
+    P: TransitionTable,
+    policy: np.ndarray,
+    gamma: float,
+    theta: float = 1e-10,
+    max_sweeps: int = 100_000,
+) -> PolicyEvaluationResult:
+    """Compute the values of a given policy by iterating the Bellman expectation equation.
+
+    Every sweep sets, for all states at once (starting from ``V = 0``)::
+
+        V(s) <- Σ_a π(a|s) Σ_{s2} p(s2|s,a) [r + γ (1 - done) V(s2)]
+
+    and the iteration stops at the first sweep whose largest change is below ``theta``. It is
+    value iteration with the max over actions replaced by the policy's average.
+
+    Args:
+        P: gymnasium toy-text table ``{s: {a: [(p, s2, r, done), ...]}}``.
+        policy: ``int[S]`` (one action per state) or ``float[S, A]`` probabilities ``π(a|s)``
+            (rows sum to 1), e.g. ``uniform_policy(S, A)``.
+        gamma: discount factor in [0, 1] (1 works when the policy's episodes end).
+        theta: stopping threshold, > 0.
+        max_sweeps: at most this many sweeps, >= 1.
+
+    Returns:
+        ``PolicyEvaluationResult(V, Q, deltas)``.
+
+    Raises:
+        ValueError: for a bad ``policy``, ``gamma``, ``theta``, ``max_sweeps`` or ``P``.
+        RuntimeError: if the values have not converged after ``max_sweeps`` sweeps.
+
+    In the two-state chain below, action 0 pays 1 and stays, action 1 pays 5 and ends. The
+    policy that tosses a fair coin is worth ``V = 0.5 (1 + γ V) + 0.5 · 5``, i.e. 4 at γ = 0.5:
+
+    >>> P = {0: {0: [(1.0, 0, 1.0, False)], 1: [(1.0, 1, 5.0, True)]},
+    ...      1: {0: [(1.0, 1, 0.0, True)], 1: [(1.0, 1, 0.0, True)]}}
+    >>> round(float(policy_evaluation(P, uniform_policy(2, 2), gamma=0.5).V[0]), 6)
+    4.0
+    """
+    gamma = _check_unit_interval("gamma", gamma)
+    theta = _check_threshold(theta, max_sweeps)
+    arrays = transition_arrays(P)
+    n_states, n_actions = arrays.R.shape
+    pi = _policy_table(policy, n_states, n_actions)
+    V = np.zeros(n_states)
+    deltas = []
+    for _ in range(int(max_sweeps)):
+        V_new = np.sum(pi * bellman_backup(arrays, V, gamma), axis=1)
+        delta = float(np.max(np.abs(V_new - V)))
+        V = V_new
+        deltas.append(delta)
+        if not np.isfinite(delta):
+            break
+        if delta < theta:
+            return PolicyEvaluationResult(V, bellman_backup(arrays, V, gamma), np.asarray(deltas))
+    raise RuntimeError(
+        f"policy evaluation did not converge: the last sweep (of max_sweeps={max_sweeps}) "
+        f"still changed V by {deltas[-1]:.3g} >= theta={theta:g}. With gamma={gamma:g} the "
+        "policy's values may be unbounded (a reward loop it never leaves); lower gamma."
     )
 
 
@@ -419,6 +574,90 @@ def evaluate_policy(
     return returns
 
 
+def td_update(
+    Q: np.ndarray,
+    s: int,
+    a: int,
+    r: float,
+    s_next: int,
+    terminated: bool,
+    alpha: float,
+    gamma: float,
+) -> np.ndarray:
+    """One Q-learning step on a copy of the table (the input is left unchanged).
+
+    ``Q[s, a] += α (r + γ (1 - terminated) max_a' Q[s_next, a'] - Q[s, a])``. A time-limit
+    truncation is *not* ``terminated``: pass ``terminated=False`` and the step bootstraps.
+
+    Args:
+        Q: ``float[S, A]`` action values.
+        s, a: the state and the action taken.
+        r: the reward received.
+        s_next: the state reached.
+        terminated: True if the episode ended there (hole, goal): no bootstrap.
+        alpha: learning rate in (0, 1].
+        gamma: discount factor in [0, 1].
+
+    Returns:
+        ``float64[S, A]``, the updated copy.
+
+    >>> Q = np.array([[0.5, 0.0], [0.2, 0.8]])
+    >>> td_update(Q, 0, 0, 0.0, 1, False, alpha=0.1, gamma=0.9)[0, 0].round(4)
+    np.float64(0.522)
+    >>> td_update(Q, 0, 0, 0.0, 1, True, alpha=0.1, gamma=0.9)[0, 0].round(4)
+    np.float64(0.45)
+    """
+    alpha = _check_unit_interval("alpha", alpha, low_open=True)
+    gamma = _check_unit_interval("gamma", gamma)
+    Q = np.array(Q, dtype=np.float64)
+    if Q.ndim != 2:
+        raise ValueError(f"Q must be a 2-D array (states, actions), got shape {Q.shape}")
+    _td_update_in_place(Q, int(s), int(a), float(r), int(s_next), bool(terminated), alpha, gamma)
+    return Q
+
+
+def _td_update_in_place(
+    Q: np.ndarray,
+    s: int,
+    a: int,
+    r: float,
+    s_next: int,
+    terminated: bool,
+    alpha: float,
+    gamma: float,
+) -> None:
+    # Bootstrap on terminated only: a time limit does not make the next state worthless.
+    target = r + gamma * (1.0 - float(terminated)) * Q[s_next].max()
+    Q[s, a] += alpha * (target - Q[s, a])
+
+
+def epsilon_greedy_probabilities(q_values: np.ndarray, epsilon: float) -> np.ndarray:
+    """The probability of each action under ε-greedy with random tie-breaking.
+
+    With probability ε the action is uniform over all ``A`` actions; otherwise it is uniform
+    over the greedy actions (all those equal to the maximum). So each action gets ``ε / A``,
+    and each of the ``k`` tied greedy actions gets ``(1 - ε) / k`` on top.
+
+    Args:
+        q_values: ``float[A]``, the action values of one state (finite).
+        epsilon: exploration rate in [0, 1].
+
+    Returns:
+        ``float64[A]``, summing to 1.
+
+    >>> epsilon_greedy_probabilities(np.array([1.0, 1.0, 0.0, 0.0]), 0.2).tolist()
+    [0.45, 0.45, 0.05, 0.05]
+    """
+    epsilon = _check_unit_interval("epsilon", epsilon)
+    q_values = np.asarray(q_values, dtype=np.float64)
+    if q_values.ndim != 1 or q_values.size == 0 or not np.all(np.isfinite(q_values)):
+        raise ValueError(
+            f"q_values must be a non-empty 1-D array of finite numbers, got {q_values!r}"
+        )
+    greedy = q_values == q_values.max()
+    return epsilon / q_values.size + (1.0 - epsilon) * greedy / greedy.sum()
+
+
 def q_learning(
     env: gym.Env,
     episodes: int,
@@ -428,6 +667,7 @@ def q_learning(
     seed: SeedLike = None,
     q_init: float = 0.0,
     progress: bool = False,
+    initial_table: np.ndarray | None = None,
 ) -> QLearningResult:
     """Tabular Q-learning with a constant ε-greedy behaviour policy.
 
@@ -448,8 +688,11 @@ def q_learning(
         epsilon: exploration rate ε in [0, 1].
         seed: int, Generator or None. All randomness comes from it: the env is reset once
             with a seed drawn from it, and the ε-greedy choices draw from it.
-        q_init: the initial value of every table entry (finite).
+        q_init: the initial value of every table entry (finite); ignored when
+            ``initial_table`` is given.
         progress: show a ``tqdm.auto`` progress bar over episodes.
+        initial_table: ``float[S, A]`` to start from instead of a fresh table (e.g. the ``Q``
+            of an earlier call, to train in stages with a changing ε); copied, not modified.
 
     Returns:
         ``QLearningResult(Q, returns)``: ``float64[S, A]`` and ``float64[episodes]``.
@@ -462,6 +705,10 @@ def q_learning(
     >>> result = q_learning(make_frozen_lake(is_slippery=False), 300, 0.5, 0.9, 0.2, seed=0)
     >>> result.Q.shape, result.returns.shape
     ((16, 4), (300,))
+    >>> more = q_learning(make_frozen_lake(is_slippery=False), 10, 0.5, 0.9, 0.0, seed=1,
+    ...                   initial_table=result.Q)
+    >>> float(more.returns.mean())
+    1.0
     """
     n_states, n_actions = _check_discrete(env)
     if isinstance(episodes, bool) or int(episodes) != episodes or episodes < 1:
@@ -471,8 +718,21 @@ def q_learning(
     epsilon = _check_unit_interval("epsilon", epsilon)
     if not np.isfinite(q_init):
         raise ValueError(f"q_init must be a finite number, got {q_init!r}")
+    if initial_table is None:
+        Q = np.full((n_states, n_actions), float(q_init))
+    else:
+        try:
+            Q = np.array(initial_table, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError("initial_table must be an array of numbers") from None
+        if Q.shape != (n_states, n_actions):
+            raise ValueError(
+                f"initial_table must have shape ({n_states}, {n_actions}) (states, actions), "
+                f"got {Q.shape}"
+            )
+        if not np.all(np.isfinite(Q)):
+            raise ValueError("initial_table must hold finite values only (no NaN or inf)")
     rng = as_generator(seed)
-    Q = np.full((n_states, n_actions), float(q_init))
     returns = np.zeros(int(episodes))
     loop = range(int(episodes))
     if progress:
@@ -492,13 +752,126 @@ def q_learning(
                 best = np.flatnonzero(Q[state] == Q[state].max())
                 action = int(best[0] if len(best) == 1 else best[rng.integers(len(best))])
             next_state, reward, terminated, truncated, _ = env.step(action)
-            # Bootstrap on terminated only: a time limit does not make the next state worthless.
-            target = reward + gamma * (1.0 - float(terminated)) * Q[next_state].max()
-            Q[state, action] += alpha * (target - Q[state, action])
+            _td_update_in_place(
+                Q, state, action, float(reward), next_state, bool(terminated), alpha, gamma
+            )
             returns[episode] += reward
             state = next_state
             done = terminated or truncated
     return QLearningResult(Q, returns)
+
+
+def _random_argmax(values: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """``argmax`` of every row of ``float[N, K]``, ties broken uniformly at random."""
+    ties = values == values.max(axis=1, keepdims=True)
+    return np.argmax(np.where(ties, rng.random(values.shape), -1.0), axis=1)
+
+
+def _epsilon_greedy_rows(
+    values: np.ndarray, epsilon: float, rng: np.random.Generator
+) -> np.ndarray:
+    """ε-greedy action of every row of ``float[N, K]`` (uniform with probability ε)."""
+    explore = rng.random(values.shape[0]) < epsilon
+    return np.where(
+        explore, rng.integers(values.shape[1], size=values.shape[0]), _random_argmax(values, rng)
+    )
+
+
+def maximisation_bias(
+    method: str = "q_learning",
+    episodes: int = 300,
+    runs: int = 1000,
+    alpha: float = 0.1,
+    gamma: float = 1.0,
+    epsilon: float = 0.1,
+    n_b_actions: int = 10,
+    reward_mean: float = -0.1,
+    reward_std: float = 1.0,
+    seed: SeedLike = None,
+) -> MaximisationBiasResult:
+    """Q-learning or double Q-learning on the maximisation-bias MDP (Sutton & Barto, §6.7).
+
+    The MDP: every episode starts in state A, which has two actions. *Right* ends the episode
+    with reward 0. *Left* gives reward 0 and leads to state B, which has ``n_b_actions``
+    actions; each ends the episode with a reward drawn from ``N(reward_mean, reward_std²)``.
+    With ``reward_mean < 0`` going left is worse on average, so the optimal policy goes right.
+    But Q-learning's target for ``(A, left)`` is ``γ max_b Q(B, b)``: the max over noisy
+    estimates of equal true value is biased upwards (positive while the estimates are noisy),
+    so Q-learning first prefers left. Double Q-learning keeps two tables, picks the argmax
+    with one and evaluates it with the other (the table to update is chosen by a fair coin),
+    which removes that bias.
+
+    Both behave ε-greedily on their (summed) tables with random tie-breaking; the runs are
+    independent and simulated together (vectorised over runs), all from one seed.
+
+    Args:
+        method: ``"q_learning"`` or ``"double_q_learning"``.
+        episodes: episodes per run, >= 1.
+        runs: independent runs averaged, >= 1.
+        alpha: learning rate in (0, 1].
+        gamma: discount factor in [0, 1].
+        epsilon: exploration rate in [0, 1].
+        n_b_actions: number of actions in B, >= 1.
+        reward_mean, reward_std: the reward distribution of B's actions (finite, std >= 0).
+        seed: int, Generator or None.
+
+    Returns:
+        ``MaximisationBiasResult(left, q_left, Q_A)``.
+
+    Raises:
+        ValueError: for an unknown ``method`` or a parameter out of range (named).
+
+    Over episodes 11-50, Q-learning goes left in about 90% of 500 runs, double Q-learning in
+    about 25% (and falling towards ε/2 = 5%):
+
+    >>> q = maximisation_bias("q_learning", episodes=50, runs=500, seed=0)
+    >>> double = maximisation_bias("double_q_learning", episodes=50, runs=500, seed=0)
+    >>> bool(q.left[10:].mean() > 0.8 and double.left[10:].mean() < 0.35)
+    True
+    """
+    if method not in ("q_learning", "double_q_learning"):
+        raise ValueError(f"method must be 'q_learning' or 'double_q_learning', got {method!r}")
+    for name, value in (("episodes", episodes), ("runs", runs), ("n_b_actions", n_b_actions)):
+        if isinstance(value, bool) or int(value) != value or value < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+    alpha = _check_unit_interval("alpha", alpha, low_open=True)
+    gamma = _check_unit_interval("gamma", gamma)
+    epsilon = _check_unit_interval("epsilon", epsilon)
+    if not np.isfinite(reward_mean):
+        raise ValueError(f"reward_mean must be a finite number, got {reward_mean!r}")
+    if not (np.isfinite(reward_std) and reward_std >= 0):
+        raise ValueError(f"reward_std must be a finite number >= 0, got {reward_std!r}")
+    rng = as_generator(seed)
+    runs, episodes = int(runs), int(episodes)
+    tables = 2 if method == "double_q_learning" else 1
+    QA = np.zeros((tables, runs, 2))  # action 0 = left (to B), 1 = right (ends, reward 0)
+    QB = np.zeros((tables, runs, int(n_b_actions)))
+    rows = np.arange(runs)
+    left = np.zeros(episodes)
+    q_left = np.zeros(episodes)
+    for episode in range(episodes):
+        # In A: act, then update Q(A, a) before acting in B (online, as in the loop of lesson 02).
+        a = _epsilon_greedy_rows(QA.sum(axis=0), epsilon, rng)
+        went_left = a == 0
+        if tables == 1:
+            update, other = np.zeros(runs, dtype=np.int64), np.zeros(runs, dtype=np.int64)
+            next_value = QB[0].max(axis=1)
+        else:
+            update = (rng.random(runs) < 0.5).astype(np.int64)  # the coin: which table learns
+            other = 1 - update
+            best = _random_argmax(QB[update, rows], rng)  # chosen by the table that learns ...
+            next_value = QB[other, rows, best]  # ... evaluated by the other one
+        target = np.where(went_left, gamma * next_value, 0.0)
+        QA[update, rows, a] += alpha * (target - QA[update, rows, a])
+        # In B (only the runs that went left): act, get a noisy reward, the episode ends.
+        b = _epsilon_greedy_rows(QB.sum(axis=0), epsilon, rng)
+        reward = rng.normal(reward_mean, reward_std, size=runs)
+        learner = (rng.random(runs) < 0.5).astype(np.int64) if tables == 2 else update
+        r_, l_, b_ = rows[went_left], learner[went_left], b[went_left]
+        QB[l_, r_, b_] += alpha * (reward[went_left] - QB[l_, r_, b_])
+        left[episode] = went_left.mean()
+        q_left[episode] = QA[:, :, 0].mean()
+    return MaximisationBiasResult(left, q_left, QA.mean(axis=0))
 
 
 CARTPOLE_BOUNDS = np.array([[-2.4, 2.4], [-3.0, 3.0], [-0.21, 0.21], [-3.5, 3.5]])

@@ -43,3 +43,89 @@ def test_notebook_conventions(path):
     all_code = "\n".join(source(c) for c in code)
     assert "sys.path" not in all_code
     assert "from dqn_lessons" in all_code or "import dqn_lessons" in all_code
+
+
+HEADING = re.compile(r"^(#+)\s+(.*)$")
+ITEM = re.compile(r"^(\d+[.)]|[-*+])\s+")
+
+
+def try_this_items(cells) -> list[dict]:
+    """The items of the "Try this" section: its top-level list items, each with the text up to
+    the next item (a code cell inside the section belongs to the item before it). The section
+    runs from its heading to the next heading of the same or a higher level."""
+    items, level = [], None
+    for cell in cells:
+        if level is None and cell["cell_type"] != "markdown":
+            continue
+        if cell["cell_type"] == "code":
+            if items:
+                items[-1]["code"] += source(cell) + "\n"
+            continue
+        for line in source(cell).split("\n"):
+            heading = HEADING.match(line)
+            if heading and level is None and re.search(r"Try this", heading[2], re.I):
+                level = len(heading[1])
+                continue
+            if level is None:
+                continue
+            if heading and len(heading[1]) <= level:
+                return items
+            if ITEM.match(line):
+                items.append({"text": line + "\n", "code": ""})
+            elif items:
+                items[-1]["text"] += line + "\n"
+    return items
+
+
+def answered(item) -> bool:
+    text = item["text"]
+    details = "<details>" in text and "<summary>" in text and "</details>" in text
+    return details or "checks." in item["code"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_every_try_this_item_has_an_answer(path):
+    items = try_this_items(load(path)["cells"])
+    assert items, f"{path.name}: the 'Try this' section has no list items"
+    missing = [
+        item["text"].splitlines()[0][:75] for item in items if not answered(item)
+    ]
+    assert not missing, (
+        f"{path.name}: 'Try this' items without an answer (give each a "
+        "`<details><summary>Answer</summary>…</details>` block, or a check cell):\n  "
+        + "\n  ".join(missing)
+    )
+
+
+EXERCISE_HEADING = re.compile(r"^#+\s+Exercise\b.*$", re.M)
+EXERCISE_DECORATOR = re.compile(r'^@exercise\(\s*"([^"]*)"', re.M)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_exercise_headings_match_the_decorators(path):
+    lesson = path.name[:2]
+    headings, decorators = [], []  # (cell index, number)
+    for index, cell in enumerate(load(path)["cells"]):
+        text = source(cell)
+        if cell["cell_type"] == "markdown":
+            for heading in EXERCISE_HEADING.findall(text):
+                found = re.match(rf"^### Exercise ({lesson}\.\d+)( — \S.*)?$", heading)
+                assert found and found[2], (
+                    f"{path.name} cell {index}: {heading!r}: want '### Exercise {lesson}.k — title'"
+                )
+                headings.append((index, found[1]))
+        elif cell["cell_type"] == "code":
+            decorators += [(index, number) for number in EXERCISE_DECORATOR.findall(text)]
+    assert [n for _, n in headings] == [n for _, n in decorators], (
+        f"{path.name}: exercise headings {[n for _, n in headings]} and @exercise decorators "
+        f"{[n for _, n in decorators]} differ"
+    )
+    assert [n for _, n in headings] == [f"{lesson}.{k}" for k in range(1, len(headings) + 1)], (
+        f"{path.name}: exercises must be numbered {lesson}.1, {lesson}.2, … in order"
+    )
+    bounds = [i for i, _ in headings[1:]] + [len(load(path)["cells"])] if headings else []
+    for (heading, number), (decorated, _), end in zip(headings, decorators, bounds, strict=True):
+        assert heading < decorated < end, (
+            f"{path.name}: the heading of exercise {number} (cell {heading}) must come before its "
+            f"@exercise cell (cell {decorated}), and no other exercise heading between"
+        )

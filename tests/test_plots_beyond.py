@@ -42,6 +42,18 @@ def test_sumtree_frequencies_bad_input():
         plot_sampling_check([0.5, 0.5], [1.0])
 
 
+def test_max_bias_double_is_biased_with_correlated_errors_or_unequal_values():
+    shared = max_bias((2, 8), correlation=0.8, trials=20_000, seed=0)
+    assert (shared["double"] > 0.1).all() and (shared["double"] < shared["single"]).all()
+    unequal = max_bias((2, 8), gap=0.3, trials=20_000, seed=0)
+    assert (unequal["double"] < -0.05).all() and (unequal["single"] > 0).all()
+    assert "reduces" in plot_overestimation(shared).axes[0].get_title()
+    with pytest.raises(ValueError, match="correlation"):
+        max_bias(correlation=1.5)
+    with pytest.raises(ValueError, match="gap"):
+        max_bias(gap=-1.0)
+
+
 def test_max_bias_single_is_biased_double_is_not():
     bias = max_bias((1, 4, 16), trials=20_000, seed=0)
     assert abs(bias["single"][0]) < 0.03

@@ -15,6 +15,7 @@ from dqn_lessons.plots.paper import (
     PAPER_REPORTED,
     plot_average_scores,
     plot_differences,
+    plot_fig6,
     plot_modE_quant,
     plot_overview,
     plot_overviews,
@@ -125,6 +126,29 @@ def test_plot_running_average(run_scored):
     assert "cut to the shortest" in ax.get_title()
     cumulative = plot_running_average(run_scored, window=None, order=["cl1"])
     assert "so far" in cumulative.axes[0].get_ylabel()
+    # Each curve is labelled for what it is: the paper's Fig. 6 is the cumulative average.
+    assert "cumulative average" in cumulative.axes[0].get_title()
+    assert "not the paper's Fig. 6" in ax.get_title()
+
+
+def test_plot_fig6_draws_the_papers_cumulative_average_beside_a_trailing_mean(run_scored):
+    fig = plot_fig6(run_scored, window=50, order=["cl1", "norm8"])
+    left, right = fig.axes
+    assert "cumulative average" in left.get_title() and "Fig. 6" in left.get_title()
+    assert "trailing mean of the last 50" in right.get_title()
+    assert "so far" in left.get_ylabel() and "last 50" in right.get_ylabel()
+    assert "4 seeds" in fig._suptitle.get_text()
+    # Left: the mean over seeds of total / (e + 1), whose last point is the mean run score.
+    cl1 = [line for line in left.get_lines() if line.get_label().startswith("cl1")][0]
+    runs = run_scored["cl1"]
+    length = min(run.size for run in runs)
+    expected = np.mean([np.cumsum(r)[:length] / np.arange(1, length + 1) for r in runs], axis=0)
+    assert cl1.get_ydata() == pytest.approx(expected)
+    right_cl1 = [line for line in right.get_lines() if line.get_label().startswith("cl1")][0]
+    expected_trailing, _, _ = running_average_band(runs, window=50)
+    assert right_cl1.get_ydata() == pytest.approx(expected_trailing)
+    with pytest.raises(ValueError, match="window"):
+        plot_fig6(run_scored, window=None)
 
 
 def test_plot_overview_and_overviews(run_scored):

@@ -238,6 +238,9 @@ def test_compare_view_draws_both_figures_for_the_chosen_configs(results):
     for ax in fig.axes:
         assert ax.get_xlabel() and ax.get_ylabel() and ax.get_title()
     assert [t.get_text().split("\n")[0] for t in fig.axes[0].get_xticklabels()] == ["cl1", "norm8"]
+    assert "not Fig. 6's curve" in fig.axes[1].get_title()
+    default = compare_view(scores, scored, ["cl1"])  # the paper's curve: cumulative average
+    assert "cumulative average" in default.axes[1].get_title()
     with pytest.raises(ValueError, match="configs"):
         compare_view(scores, scored, [])
     with pytest.raises(ValueError, match="configs"):

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from dqn_lessons.envs import make_frozen_lake
 from dqn_lessons.plots.tabular import (
     plot_convergence,
+    plot_maximisation_bias,
     plot_policy_comparison,
     plot_q_learning_curve,
     plot_table_growth,
@@ -23,7 +24,7 @@ from dqn_lessons.plots.tabular import (
     table_growth,
     value_iteration_view,
 )
-from dqn_lessons.tabular import value_iteration
+from dqn_lessons.tabular import maximisation_bias, optimal_actions, value_iteration
 
 
 @pytest.fixture(autouse=True)
@@ -126,3 +127,56 @@ def test_table_growth_plot():
     ax = plot_table_growth(bins, visited, cells, steps=300)
     assert_labelled(ax)
     assert ax.get_yscale() == "log"
+
+
+def test_value_heatmap_draws_ties_as_ties():
+    env = make_frozen_lake(is_slippery=False)
+    desc = env.unwrapped.desc
+    # At γ = 0 only the cell left of the goal (14: move right) has a non-zero action value:
+    # every other non-terminal cell is an all-way tie and gets a dot, not a "left" arrow.
+    result = value_iteration(env.unwrapped.P, 0.0)
+    mask = optimal_actions(result.Q)
+    ax = plot_value_heatmap(result.V, mask, desc)
+    arrows, dots = ax.collections
+    assert len(arrows.U) == 1 and (arrows.U[0], arrows.V[0]) == (1.0, 0.0)
+    assert len(dots.get_offsets()) == 10
+    # Two tied actions draw two arrows from the centre of the cell.
+    mask = np.zeros((16, 4), bool)
+    mask[:, 0] = True
+    mask[0, 2] = True
+    ax = plot_value_heatmap(np.zeros(16), mask, desc)
+    arrows, dots = ax.collections
+    assert len(arrows.U) == 12 and len(dots.get_offsets()) == 0
+    # γ = 0.9: value iteration's ties (e.g. the start: down or right) show as two arrows.
+    result = value_iteration(env.unwrapped.P, 0.9)
+    ax = plot_value_heatmap(result.V, optimal_actions(result.Q), desc)
+    arrows = ax.collections[0]
+    assert len(arrows.U) == optimal_actions(result.Q)[[0, 1, 2, 3, 4, 6, 8, 9, 10, 13, 14]].sum()
+    assert len(arrows.U) > 11
+    with pytest.raises(ValueError, match="mask"):
+        plot_value_heatmap(np.zeros(16), np.zeros((16, 4), bool), desc)
+    with pytest.raises(ValueError, match="policy"):
+        plot_value_heatmap(np.zeros(16), np.zeros((16, 4)), desc)
+
+
+def test_value_iteration_view_draws_no_left_arrows_at_gamma_zero():
+    fig = value_iteration_view(0.0, slippery=False)
+    heat = heatmap_axes(fig)[0]
+    arrows, dots = heat.collections
+    assert np.all(arrows.U != -1.0)  # no lowest-index "left" for tied cells
+    assert len(dots.get_offsets()) == 10
+
+
+def test_maximisation_bias_plot():
+    results = {
+        "Q-learning": maximisation_bias("q_learning", episodes=10, runs=20, seed=0),
+        "double Q-learning": maximisation_bias("double_q_learning", episodes=10, runs=20, seed=0),
+    }
+    fig = plot_maximisation_bias(results, epsilon=0.1, true_left_value=-0.1)
+    left_ax, value_ax = fig.axes
+    for ax in (left_ax, value_ax):
+        assert_labelled(ax)
+    np.testing.assert_allclose(left_ax.lines[0].get_ydata(), 100 * results["Q-learning"].left)
+    assert left_ax.lines[-1].get_ydata()[0] == pytest.approx(5.0)
+    with pytest.raises(ValueError, match="results"):
+        plot_maximisation_bias({}, 0.1, -0.1)

@@ -11,14 +11,19 @@ from dqn_lessons.tabular import (
     bellman_backup,
     count_visited_cells,
     discretise,
+    epsilon_greedy_probabilities,
     evaluate_policy,
     greedy_policy,
+    maximisation_bias,
     optimal_actions,
     policy_agreement,
+    policy_evaluation,
     q_learning,
     random_policy_observations,
+    td_update,
     terminal_states,
     transition_arrays,
+    uniform_policy,
     value_iteration,
 )
 
@@ -255,3 +260,178 @@ def test_random_cartpole_visits_few_of_many_cells():
     coarse = count_visited_cells(observations, 2, CARTPOLE_BOUNDS)
     fine = count_visited_cells(observations, 10, CARTPOLE_BOUNDS)
     assert coarse <= 16 and coarse < fine < 0.1 * 10**4
+
+
+# --- policy evaluation (Bellman expectation equation) ---------------------------------------
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.5, 0.9])
+def test_policy_evaluation_closed_forms_on_the_chain(gamma):
+    # Always "go": V(0) = 5. Always "stay": V(0) = 1 / (1 - γ). Coin: V = 0.5(1 + γV) + 2.5.
+    assert policy_evaluation(CHAIN, np.array([1, 1]), gamma).V[0] == pytest.approx(5.0)
+    stay = policy_evaluation(CHAIN, np.array([0, 0]), gamma, theta=1e-13).V[0]
+    assert stay == pytest.approx(1.0 / (1.0 - gamma), abs=1e-9)
+    coin = policy_evaluation(CHAIN, uniform_policy(2, 2), gamma, theta=1e-13)
+    assert coin.V[0] == pytest.approx(3.0 / (1.0 - 0.5 * gamma), abs=1e-9)
+    assert coin.V[1] == 0.0
+    np.testing.assert_allclose(coin.Q[0], [1.0 + gamma * coin.V[0], 5.0], atol=1e-9)
+
+
+def test_policy_evaluation_of_the_optimal_policy_is_v_star():
+    P = make_frozen_lake(is_slippery=True).unwrapped.P
+    optimal = value_iteration(P, 0.95)
+    evaluated = policy_evaluation(P, optimal.policy, 0.95)
+    np.testing.assert_allclose(evaluated.V, optimal.V, atol=1e-8)
+    # Any other policy is worth at most V*, the uniform random one much less from the start.
+    random_values = policy_evaluation(P, uniform_policy(16, 4), 0.95).V
+    assert np.all(random_values <= optimal.V + 1e-9)
+    assert random_values[0] < 0.2 * optimal.V[0]
+    assert np.all(np.diff(evaluated.deltas[5:]) <= 1e-12)  # contraction: the changes shrink
+
+
+def test_policy_evaluation_of_the_random_policy_matches_a_linear_solve():
+    P = make_frozen_lake(is_slippery=True).unwrapped.P
+    T, R, D = transition_arrays(P)
+    pi = uniform_policy(16, 4)
+    gamma = 0.9
+    T_pi = np.einsum("sa,sat->st", pi, T - D)
+    exact = np.linalg.solve(np.eye(16) - gamma * T_pi, (pi * R).sum(axis=1))
+    np.testing.assert_allclose(policy_evaluation(P, pi, gamma).V, exact, atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "policy, match",
+    [
+        (np.array([0, 2]), "policy"),
+        (np.array([0.0, 1.0]), "policy"),
+        (np.array([0, 1, 0]), "policy"),
+        (np.array([[0.5, 0.6], [1.0, 0.0]]), "sum to 1"),
+        (np.array([[1.5, -0.5], [1.0, 0.0]]), "probabilities"),
+        (np.array([[np.nan, 1.0], [1.0, 0.0]]), "probabilities"),
+        (np.ones((2, 3)) / 3, "policy"),
+    ],
+)
+def test_policy_evaluation_rejects_bad_policies(policy, match):
+    with pytest.raises(ValueError, match=match):
+        policy_evaluation(CHAIN, policy, 0.9)
+
+
+def test_policy_evaluation_bad_parameters_and_divergence():
+    with pytest.raises(ValueError, match="gamma"):
+        policy_evaluation(CHAIN, np.array([0, 0]), 1.5)
+    with pytest.raises(ValueError, match="theta"):
+        policy_evaluation(CHAIN, np.array([0, 0]), 0.5, theta=0.0)
+    with pytest.raises(ValueError, match="max_sweeps"):
+        policy_evaluation(CHAIN, np.array([0, 0]), 0.5, max_sweeps=0)
+    with pytest.raises(RuntimeError, match="did not converge"):
+        policy_evaluation(CHAIN, np.array([0, 0]), 1.0, max_sweeps=500)
+    with pytest.raises(ValueError, match="n_actions"):
+        uniform_policy(3, 0)
+
+
+# --- the pieces of Q-learning ---------------------------------------------------------------
+
+
+def test_td_update_terminal_truncated_and_copy():
+    Q = np.array([[0.5, 0.0], [0.2, 0.8], [3.0, 9.0]])
+    before = Q.copy()
+    ordinary = td_update(Q, 0, 0, 0.0, 1, False, alpha=0.1, gamma=0.9)
+    assert ordinary[0, 0] == pytest.approx(0.5 + 0.1 * (0.72 - 0.5))
+    np.testing.assert_array_equal(Q, before)  # a copy: the input is unchanged
+    np.testing.assert_array_equal(np.delete(ordinary.ravel(), 0), np.delete(Q.ravel(), 0))
+    terminal = td_update(Q, 0, 1, 1.0, 2, True, alpha=0.5, gamma=0.9)
+    assert terminal[0, 1] == pytest.approx(0.5)  # target = r: the 9.0 of state 2 is ignored
+    with pytest.raises(ValueError, match="alpha"):
+        td_update(Q, 0, 0, 0.0, 1, False, alpha=0.0, gamma=0.9)
+    with pytest.raises(ValueError, match="Q"):
+        td_update(np.zeros(3), 0, 0, 0.0, 1, False, alpha=0.1, gamma=0.9)
+
+
+def test_epsilon_greedy_probabilities_share_ties():
+    np.testing.assert_allclose(epsilon_greedy_probabilities(np.zeros(4), 0.0), [0.25] * 4)
+    np.testing.assert_allclose(
+        epsilon_greedy_probabilities(np.array([1.0, 3.0, 3.0]), 0.3), [0.1, 0.45, 0.45]
+    )
+    np.testing.assert_allclose(epsilon_greedy_probabilities(np.array([2.0, 1.0]), 1.0), [0.5, 0.5])
+    with pytest.raises(ValueError, match="epsilon"):
+        epsilon_greedy_probabilities(np.zeros(2), 1.5)
+    with pytest.raises(ValueError, match="q_values"):
+        epsilon_greedy_probabilities(np.array([np.nan, 0.0]), 0.1)
+
+
+def test_q_learning_continues_from_an_initial_table():
+    env = make_frozen_lake(is_slippery=False)
+    first = q_learning(env, 400, 0.5, 0.9, 0.2, seed=0)
+    table = first.Q.copy()
+    more = q_learning(env, 20, 0.5, 0.9, 0.0, seed=1, initial_table=first.Q)
+    np.testing.assert_array_equal(first.Q, table)  # copied, not modified
+    assert np.all(more.returns == 1.0)  # the trained greedy policy walks to the goal at once
+    fresh = q_learning(env, 20, 0.5, 0.9, 0.0, seed=1)
+    assert fresh.returns.mean() < 1.0
+    # Stages with a shared Generator continue one reproducible random stream.
+    rng_a, rng_b = np.random.default_rng(7), np.random.default_rng(7)
+    runs = []
+    for rng in (rng_a, rng_b):
+        Q = None
+        for epsilon in (0.5, 0.1):
+            Q = q_learning(env, 30, 0.5, 0.9, epsilon, seed=rng, initial_table=Q).Q
+        runs.append(Q)
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize(
+    "table, match",
+    [
+        (np.zeros((16, 3)), "initial_table must have shape"),
+        (np.zeros(16), "initial_table must have shape"),
+        (np.full((16, 4), np.nan), "initial_table must hold finite"),
+        (np.full((16, 4), np.inf), "initial_table must hold finite"),
+        ([["a"] * 4] * 16, "initial_table"),
+    ],
+)
+def test_q_learning_rejects_bad_initial_tables(table, match):
+    with pytest.raises(ValueError, match=match):
+        q_learning(make_frozen_lake(), 1, 0.1, 0.9, 0.1, seed=0, initial_table=table)
+
+
+# --- maximisation bias (Sutton & Barto §6.7) ------------------------------------------------
+
+
+def test_maximisation_bias_q_learning_prefers_left_double_does_not():
+    q = maximisation_bias("q_learning", episodes=100, runs=400, seed=0)
+    double = maximisation_bias("double_q_learning", episodes=100, runs=400, seed=0)
+    assert q.left.shape == q.q_left.shape == (100,) and q.Q_A.shape == (400, 2)
+    assert q.left[0] == pytest.approx(0.5, abs=0.1)  # all-zero table: a tie, broken at random
+    assert q.left[10:40].mean() > 0.8  # far above the 5% of the optimal ε-greedy policy
+    assert double.left[10:40].mean() < 0.45
+    assert double.left[-20:].mean() < 0.15
+    assert q.q_left[10:40].mean() > 0.0 > -0.1  # overestimated: its true value is -0.1
+    assert double.q_left[10:40].mean() < q.q_left[10:40].mean()
+    again = maximisation_bias("double_q_learning", episodes=100, runs=400, seed=0)
+    np.testing.assert_array_equal(again.left, double.left)
+
+
+def test_maximisation_bias_without_noise_has_no_bias():
+    # With deterministic rewards no estimate of B is ever above its true value -0.1 once tried
+    # (untried ones stay at 0): Q(A, left) never goes positive and left dies out.
+    q = maximisation_bias("q_learning", episodes=60, runs=300, reward_std=0.0, seed=0)
+    assert q.left[-20:].mean() < 0.1
+    np.testing.assert_array_less(q.q_left[5:], 1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        ({"method": "sarsa"}, "method"),
+        ({"episodes": 0}, "episodes"),
+        ({"runs": 1.5}, "runs"),
+        ({"n_b_actions": 0}, "n_b_actions"),
+        ({"alpha": 0.0}, "alpha"),
+        ({"epsilon": 2.0}, "epsilon"),
+        ({"reward_std": -1.0}, "reward_std"),
+        ({"reward_mean": float("nan")}, "reward_mean"),
+    ],
+)
+def test_maximisation_bias_bad_parameters(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        maximisation_bias(**({"episodes": 2, "runs": 2} | kwargs))

@@ -4,7 +4,10 @@
   :class:`~dqn_lessons.memory.SumTree` many times and set the observed frequencies beside
   ``P(i) = p_i / Σ p``;
 - :func:`max_bias` / :func:`plot_overestimation`: the upward bias of ``max_a`` over noisy
-  estimates, and the double estimator that removes it (the idea behind Double DQN);
+  estimates, and the double estimator that reduces it (the idea behind Double DQN): exactly
+  unbiased only when the two estimates' errors are independent and all true values are equal;
+  biased upward when the errors are correlated (a target network is a lagged copy of the online
+  one), and biased *downward* when the true values differ;
 - :func:`plot_multiagent`: per-agent scores and memory coverage of lesson 09's multi-agent
   experiment (:mod:`dqn_lessons.multiagent`);
 - :func:`section_results` and :func:`common_seeds`: which runs a section of the lesson reads.
@@ -96,22 +99,44 @@ def max_bias(
     noise: float = 1.0,
     trials: int = 20_000,
     seed: SeedLike = 0,
+    correlation: float = 0.0,
+    gap: float = 0.0,
 ) -> dict[str, np.ndarray]:
-    """The bias of two estimators of ``max_a Q(a)`` when every true ``Q(a) = 0``.
+    """The bias of two estimators of ``max_a Q(a)``, from noisy estimates ``A`` and ``B``.
 
-    Each trial draws two independent noisy estimates ``A(a), B(a) = Q(a) + N(0, noise²)``:
+    The true values are ``Q(a) = -gap · a`` for ``a = 0 .. k-1`` (all 0 when ``gap = 0``; the
+    best is always ``Q(0) = 0``). Each trial draws ``A(a) = Q(a) + noise · Z1(a)`` and
+    ``B(a) = Q(a) + noise · (ρ Z1(a) + sqrt(1 - ρ²) Z2(a))`` with standard normal ``Z1, Z2``
+    and ``ρ = correlation``, then:
 
-    * single (DQN's target): ``max_a A(a)``, which is biased upward;
-    * double (Double DQN's): ``B(argmax_a A(a))``, whose choice and valuation use independent
-      noise, so it is unbiased here.
+    * single (DQN's target): ``max_a A(a)``, biased upward (never below the true max on
+      average: the max of the means is at most the mean of the max);
+    * double (Double DQN's): ``B(argmax_a A(a))``. With ``ρ = 0`` and ``gap = 0`` it is
+      exactly unbiased (the noise that won the argmax is not the noise that values it). With
+      ``ρ > 0`` part of the lucky noise is shared, so it is biased upward, less than single.
+      With ``gap > 0`` a noisy argmax sometimes picks a worse action, valued fairly, so it is
+      biased *downward*: Double DQN can underestimate.
+
+    Args:
+        n_actions: action counts k to try (ints >= 1).
+        noise: the estimates' standard deviation (> 0).
+        trials: trials per action count (an int >= 1).
+        seed: the generator (an int, a Generator or None).
+        correlation: ρ in [0, 1], the correlation of A's and B's errors.
+        gap: the step between consecutive true values (>= 0).
 
     Returns:
-        ``{"n_actions", "single", "double"}``: ``(len(n_actions),)`` arrays, the mean of each
-        estimator over the trials (the true maximum is 0, so these are the biases).
+        ``{"n_actions", "single", "double", "correlation", "gap"}``: the first three
+        ``(len(n_actions),)`` arrays, each estimator's mean over the trials minus the true
+        maximum 0 (so, its bias); the last two the settings.
 
     >>> bias = max_bias((1, 2), trials=50_000)
     >>> bool(abs(bias["single"][0]) < 0.02), round(float(bias["single"][1]), 1)  # 1/√π ≈ 0.56
     (True, 0.6)
+    >>> bool(max_bias((8,), correlation=0.8)["double"][0] > 0.5)  # shared luck: still biased up
+    True
+    >>> bool(max_bias((8,), gap=0.3)["double"][0] < -0.1)  # unequal values: biased down
+    True
     """
     counts = np.asarray(n_actions)
     if counts.ndim != 1 or counts.size == 0 or counts.dtype.kind not in "iu" or counts.min() < 1:
@@ -120,19 +145,41 @@ def max_bias(
         raise ValueError(f"noise must be a finite number > 0, got {noise!r}")
     if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
         raise ValueError(f"trials must be an int >= 1, got {trials!r}")
+    if not (np.isfinite(correlation) and 0.0 <= correlation <= 1.0):
+        raise ValueError(f"correlation must be in [0, 1], got {correlation!r}")
+    if not (np.isfinite(gap) and gap >= 0.0):
+        raise ValueError(f"gap must be a finite number >= 0, got {gap!r}")
     rng = as_generator(seed)
     single, double = [], []
     for k in counts:
-        a = rng.normal(0.0, noise, size=(trials, int(k)))
-        b = rng.normal(0.0, noise, size=(trials, int(k)))
+        q = -gap * np.arange(int(k))  # true values; the best is Q(0) = 0
+        z1 = rng.normal(0.0, 1.0, size=(trials, int(k)))
+        z2 = rng.normal(0.0, 1.0, size=(trials, int(k)))
+        a = q + noise * z1
+        b = q + noise * (correlation * z1 + np.sqrt(1.0 - correlation**2) * z2)
         single.append(a.max(axis=1).mean())
         double.append(b[np.arange(trials), a.argmax(axis=1)].mean())
-    return {"n_actions": counts, "single": np.array(single), "double": np.array(double)}
+    return {
+        "n_actions": counts,
+        "single": np.array(single),
+        "double": np.array(double),
+        "correlation": float(correlation),
+        "gap": float(gap),
+    }
 
 
-def plot_overestimation(bias: Mapping[str, np.ndarray]) -> Figure:
-    """The two estimators' bias (from :func:`max_bias`) against the number of actions."""
-    fig, ax = plt.subplots(figsize=(6.5, 3.8), layout="constrained")
+def plot_overestimation(
+    bias: Mapping[str, np.ndarray], title: str | None = None, ax=None
+) -> Figure:
+    """The two estimators' bias (from :func:`max_bias`) against the number of actions.
+
+    The default title names the setting: independent errors and equal true values (where the
+    double estimator is exactly unbiased), or the correlation and gap used.
+    """
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.5, 3.8), layout="constrained")
+    else:
+        fig = ax.figure
     counts = bias["n_actions"]
     ax.plot(counts, bias["single"], "o-", label="max_a A(a)   (DQN target)")
     ax.plot(counts, bias["double"], "s-", label="B(argmax_a A(a))   (Double DQN)")
@@ -141,7 +188,27 @@ def plot_overestimation(bias: Mapping[str, np.ndarray]) -> Figure:
     ax.set_xticks(counts, [str(int(k)) for k in counts])
     ax.set_xlabel("number of actions")
     ax.set_ylabel("mean estimate of max Q (bias)")
-    ax.set_title("Max over noisy estimates is biased upward; decoupling removes it")
+    if title is None:
+        rho, gap = float(bias.get("correlation", 0.0)), float(bias.get("gap", 0.0))
+        if rho == 0.0 and gap == 0.0:
+            title = ("Independent errors, equal true values:\n"
+                     "the max is biased upward, the double estimator is not")
+        else:
+            setting = ", ".join(
+                part
+                for part in (
+                    f"errors correlated (ρ = {rho:g})" if rho else "",
+                    f"true values 0, −{gap:g}, −{2 * gap:g}, …" if gap else "",
+                )
+                if part
+            )
+            verdict = (
+                "the double estimator underestimates"
+                if gap
+                else "decoupling reduces the bias, it does not remove it"
+            )
+            title = f"{setting}:\n{verdict}"
+    ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8)
     return fig
 

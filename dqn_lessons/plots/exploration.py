@@ -135,6 +135,8 @@ def epsilon_schedule(
     mode: str = "linear",
     modified: bool = True,
     prior_scores: Sequence[float] = (),
+    rule: str = "text",
+    scoring_margin: float = 0.01,
 ) -> EpsilonTrace:
     """Drive an exploration schedule through episodes of the given lengths and record ε.
 
@@ -143,13 +145,17 @@ def epsilon_schedule(
 
     Args:
         episode_lengths: ``(E,)`` ints >= 1, the length (= score) of each episode in turn.
-        start, minimum, maximum, decay, increment, mode: the schedule's parameters, passed
-            unchanged to :class:`~dqn_lessons.exploration.ModifiedEpsilonGreedy` (or, with
+        start, minimum, maximum, decay, increment, mode, rule, scoring_margin: the schedule's
+            parameters, passed unchanged to
+            :class:`~dqn_lessons.exploration.ModifiedEpsilonGreedy` (or, with
             ``modified=False``, ``start``, ``minimum`` and ``decay`` to
-            :class:`~dqn_lessons.exploration.EpsilonGreedy`).
+            :class:`~dqn_lessons.exploration.EpsilonGreedy`). ``rule="text"`` is the paper's
+            text, ``rule="code"`` its public code.
         modified: the paper's modified schedule (True) or the plain one.
         prior_scores: scores of episodes completed before the trace (given to
-            ``end_episode`` first), so the running average does not start empty.
+            ``end_episode`` first), so the running average does not start empty -- like the
+            random-play episodes before learning begins, which call ``end_episode`` but no
+            ``step``.
 
     Returns:
         An :class:`EpsilonTrace`.
@@ -171,9 +177,12 @@ def epsilon_schedule(
             decay=decay,
             increment=increment,
             mode=mode,
+            rule=rule,
+            scoring_margin=scoring_margin,
         )
     else:
         schedule = EpsilonGreedy(start=start, minimum=minimum, decay=decay)
+    code_rule = modified and rule == "code"
     for score in np.atleast_1d(np.asarray(prior_scores, dtype=np.float64)).tolist():
         schedule.end_episode(score)  # the class validates each score (finite)
 
@@ -187,10 +196,21 @@ def epsilon_schedule(
     crossings = np.full(lengths.size, -1, dtype=np.int64)
 
     position = 0
+    scored_steps = 0.0  # code rule: the steps of the scored episodes completed so far
+    scored_episodes = 0
     for e, length in enumerate(lengths.tolist()):
         average = getattr(schedule, "average_score", math.nan)
         averages[e] = average
-        if not math.isnan(average) and length - 1 > average:  # step(t) rises once t > average
+        if code_rule:
+            if schedule.scoring:
+                # The code's test i > total / (e + 1), with i = t + 1 and total including the
+                # i steps so far, holds exactly when t >= floor(scored_steps / (scored + 1)).
+                first = math.floor(scored_steps / (scored_episodes + 1))
+                if first <= length - 1:
+                    crossings[e] = position + first
+                scored_steps += length
+                scored_episodes += 1
+        elif not math.isnan(average) and length - 1 > average:  # step(t) rises once t > average
             crossings[e] = position + max(0, math.floor(average) + 1)
         for t in range(length):
             base[position] = getattr(schedule, "base_epsilon", schedule.epsilon)
@@ -211,6 +231,8 @@ def plot_epsilon_schedule(
     mode: str = "linear",
     prior_scores: Sequence[float] = (),
     log_scale: bool = True,
+    rule: str = "text",
+    scoring_margin: float = 0.01,
 ) -> Figure:
     """The paper's Fig. 3, drawn from the class: ε per step, episodes above and below average.
 
@@ -221,8 +243,9 @@ def plot_epsilon_schedule(
     ``maximum`` (dotted); a marker where each episode crosses its average.
 
     Args:
-        episode_lengths, start, minimum, maximum, decay, increment, mode, prior_scores: as in
-            :func:`epsilon_schedule`.
+        episode_lengths, start, minimum, maximum, decay, increment, mode, prior_scores, rule,
+            scoring_margin: as in :func:`epsilon_schedule`. With ``rule="code"`` the top
+            panel's average is the one the code compares with: over the scored episodes only.
         log_scale: a logarithmic ε axis (ε spans 1 to 0.001 with the paper's values).
 
     Returns:
@@ -240,6 +263,8 @@ def plot_epsilon_schedule(
         increment=increment,
         mode=mode,
         prior_scores=prior_scores,
+        rule=rule,
+        scoring_margin=scoring_margin,
     )
     steps = np.arange(trace.epsilons.size)
     average_per_step = trace.averages[trace.episode]
@@ -262,7 +287,9 @@ def plot_epsilon_schedule(
     ax_score.legend(loc="upper left", fontsize="small")
 
     ax_eps.plot(steps, trace.base, color="0.4", lw=1.2, ls="--", label="plain ε-greedy (base)")
-    ax_eps.plot(steps, trace.epsilons, color="tab:blue", lw=1.2, label=f"modified ε ({mode})")
+    ax_eps.plot(
+        steps, trace.epsilons, color="tab:blue", lw=1.2, label=f"modified ε ({rule} rule, {mode})"
+    )
     ax_eps.axhline(maximum, color="tab:red", lw=0.8, ls=":", label=f"maximum {maximum:g}")
     ax_eps.axhline(minimum, color="tab:green", lw=0.8, ls=":", label=f"minimum {minimum:g}")
     crossed = trace.crossings[trace.crossings >= 0]
@@ -279,7 +306,7 @@ def plot_epsilon_schedule(
     ax_eps.set_xlabel("learning step (episodes one after another)")
     ax_eps.set_ylabel("ε (probability of a random action)")
     ax_eps.set_title(
-        f"ε per step: decay {decay:g}, increment {increment:g} ({mode}), "
+        f"ε per step, {rule} rule: decay {decay:g}, increment {increment:g} ({mode}), "
         f"range [{minimum:g}, {maximum:g}]"
     )
     ax_eps.legend(loc="lower left", fontsize="small")
@@ -292,12 +319,14 @@ def modified_epsilon_view(
     decay: float = 0.001,
     increment: float = 0.001,
     mode: str = "linear",
+    rule: str = "text",
 ) -> Figure:
     """Widget callback: :func:`plot_epsilon_schedule` over :data:`DEMO_EPISODE_LENGTHS`.
 
     Args:
         minimum, maximum, decay, increment, mode: the modified schedule's four parameters
             (the paper, §III-C) and the shape of its rise; ``start`` is 1.
+        rule: ``"text"`` (the paper's text) or ``"code"`` (its public code).
 
     Returns:
         The Figure.
@@ -318,4 +347,5 @@ def modified_epsilon_view(
         decay=decay,
         increment=increment,
         mode=mode,
+        rule=rule,
     )

@@ -1,13 +1,18 @@
 """The paper's result figures (Fig. 5–9), re-drawn over many seeds with confidence intervals.
 
-The paper shows one unseeded run per configuration. These functions draw the same figures from
-many runs per configuration, so a reader sees the run-to-run spread next to the gaps between
-the memories:
+The paper shows a single run per configuration (its code fixes the seed, 7, of the environment
+and of the random actions, but not of the network's initial weights or of the ε draws, so a
+rerun differs). These functions draw the same figures from many runs per configuration, so a
+reader sees the run-to-run spread next to the gaps between the memories:
 
 - :func:`plot_average_scores` (Fig. 5): the mean run score per configuration with its bootstrap
   CI, every run as a dot and, optionally, the paper's single-run values as markers;
-- :func:`plot_running_average` (Fig. 6): the running average through the scored episodes, the
-  mean over seeds with a t-interval band;
+- :func:`plot_running_average` (Fig. 6): the average score through the scored episodes, the
+  mean over seeds with a t-interval band. The paper's Fig. 6 is the *cumulative* average, the
+  mean of all scored episodes so far (its code: ``total / (e + 1)`` after episode ``e``), so its
+  last point is the run score: ``window=None``. A trailing mean over the last ``window``
+  episodes (``window=100``) shows the recent level instead and is not the paper's curve;
+  :func:`plot_fig6` draws the two side by side, each labelled;
 - :func:`plot_overview` / :func:`plot_overviews` (Fig. 7/8): one run's per-episode scores and
   running average, and cl1 beside norm8;
 - :func:`plot_modE_quant` (Fig. 9): modified ε-greedy and quantile sampling against cl1;
@@ -50,6 +55,7 @@ __all__ = [
     "PAPER_REPORTED",
     "plot_average_scores",
     "plot_differences",
+    "plot_fig6",
     "plot_modE_quant",
     "plot_overview",
     "plot_overviews",
@@ -59,7 +65,8 @@ __all__ = [
 
 PAPER_REPORTED = MappingProxyType(
     {
-        # Fig. 5 ("Bar plot of the average scores"): one unseeded run per configuration.
+        # Fig. 5 ("Bar plot of the average scores"): one run per configuration (seed 7 for the
+        # environment and the random actions; network weights and ε draws not seeded).
         "fig5": MappingProxyType(
             {"cl1": 236.0, "rec4": 226.0, "rec8": 265.0, "norm4": 260.0, "norm8": 279.0}
         ),
@@ -78,6 +85,7 @@ CONFIG_COLOURS = MappingProxyType(
     {
         "cl1": "tab:gray",
         "modE": "tab:olive",
+        "modE_text": "tab:brown",
         "quant": "tab:cyan",
         "rec4": "tab:orange",
         "rec8": "tab:red",
@@ -228,7 +236,7 @@ def _draw_bars(ax: Axes, rows: Sequence[Row], paper_values: Mapping[str, float] 
                 edgecolor="crimson",
                 linewidth=2,
                 zorder=4,
-                label="paper (one unseeded run)",
+                label="paper (a single run)",
             )
     ax.set_xticks(positions, [f"{row.config}\n{row.mean:.0f}" for row in rows])
     ax.set_xlabel("configuration and its mean score")
@@ -390,15 +398,18 @@ def plot_running_average(
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Fig. 6 re-drawn: the running average score through the scored episodes, over seeds.
+    """The average score through the scored episodes, over seeds (``window=None``: Fig. 6).
 
     One line per configuration (the mean over its seeds) with a shaded t-interval band; see
-    :func:`running_average_band` for how unequal run lengths and the band are handled.
+    :func:`running_average_band` for how unequal run lengths and the band are handled. With
+    ``window=None`` each run's curve is its cumulative average (the mean of its scored episodes
+    so far), which is what the paper's Fig. 6 plots; with a window it is a trailing mean, and
+    the default title says it is not the paper's curve.
 
     Args:
         run_scored: ``{config: [each run's (N_i,) scored-episode scores]}``.
-        window: episodes in the running average, or None for the average so far (whose last
-            value is the run score).
+        window: episodes in a trailing mean, or None for the cumulative average so far (the
+            paper's Fig. 6, whose last value is the run score).
         order: the configs to draw (default: all, in the order given).
         confidence: the band's level, in (0, 1).
         ax: the Axes to draw on (a new figure if None).
@@ -431,18 +442,83 @@ def plot_running_average(
         counts.append(len(runs))
     ax.set_xlabel("scored episode (after ε reached its minimum)")
     ax.set_ylabel(
-        "average score so far (steps)"
+        "cumulative average score so far (steps)"
         if window is None
-        else f"running average score, last {window} episodes (steps)"
+        else f"trailing mean score, last {window} episodes (steps)"
     )
     ax.legend(title="config (seeds)", fontsize=8, loc="best")
     if title is None:
         note = ", runs cut to the shortest" if truncated else ""
+        head = (
+            "Fig. 6 re-drawn: cumulative average score (the paper's curve)"
+            if window is None
+            else f"Trailing mean over {window} scored episodes (not the paper's Fig. 6 curve)"
+        )
         title = (
-            "Fig. 6 re-drawn: average score through the scored episodes\n"
-            f"mean and {confidence * 100:g} % t-interval over {_seed_text(counts)}{note}"
+            f"{head}\nmean and {confidence * 100:g} % t-interval over "
+            f"{_seed_text(counts)}{note}"
         )
     ax.set_title(title)
+    return fig
+
+
+def plot_fig6(
+    run_scored: Mapping[str, Sequence[np.ndarray]],
+    window: int = 100,
+    order: Sequence[str] | None = None,
+    confidence: float = 0.95,
+) -> Figure:
+    """Fig. 6 as the paper drew it (cumulative average), beside a trailing mean.
+
+    Left: each configuration's cumulative average score through its scored episodes, mean over
+    seeds with a t-band (the paper's Fig. 6 plots this, one run per configuration: after
+    scored episode ``e`` its code records ``total / (e + 1)``). Right: the trailing mean over the
+    last ``window`` scored episodes, which shows where a run is *now* rather than how it has
+    done so far. Same colours, same seeds.
+
+    Args:
+        run_scored: ``{config: [each run's (N_i,) scored-episode scores]}``.
+        window: episodes in the trailing mean of the right panel (an int >= 1).
+        order: the configs to draw (default: all, in the order given).
+        confidence: the bands' level, in (0, 1).
+
+    Returns:
+        The Figure, two Axes sharing the y axis.
+
+    Raises:
+        ValueError: as :func:`plot_running_average`, or a ``window`` that is not an int >= 1.
+
+    >>> fig = plot_fig6({"cl1": [np.array([1.0, 3.0, 5.0])]}, window=2)
+    >>> [ax.get_ylabel() for ax in fig.axes]
+    ['cumulative average score so far (steps)', 'trailing mean score, last 2 episodes (steps)']
+    >>> plt.close("all")
+    """
+    window = _check_window(window)
+    if window is None:
+        raise ValueError("window must be an int >= 1 (the right panel's trailing mean), got None")
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13.0, 4.6), sharey=True, layout="constrained")
+    plot_running_average(
+        run_scored,
+        window=None,
+        order=order,
+        confidence=confidence,
+        ax=left,
+        title="The paper's Fig. 6: cumulative average (mean of the scored episodes so far)",
+    )
+    plot_running_average(
+        run_scored,
+        window=window,
+        order=order,
+        confidence=confidence,
+        ax=right,
+        title=f"Beside it: trailing mean of the last {window} scored episodes",
+    )
+    right.tick_params(labelleft=True)
+    counts = [len(list(run_scored[name])) for name in (order or list(run_scored))]
+    fig.suptitle(
+        f"Fig. 6 re-drawn over {_seed_text(counts)}: mean over seeds, "
+        f"{confidence * 100:g} % t-band"
+    )
     return fig
 
 

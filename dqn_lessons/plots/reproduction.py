@@ -1,7 +1,8 @@
 """Lesson 08's helpers: Table 1 as data, the paper's claims tested over seeds, and the widgets.
 
-The paper (*Experience Diversity in Deep Q Networks*) compares its replay memories with one
-unseeded run each. Lesson 08 re-runs its seven configurations over many seeds
+The paper (*Experience Diversity in Deep Q Networks*) compares its replay memories with a
+single run each (its code seeds the environment and the random actions with 7, not the
+network's initial weights or the ε draws). Lesson 08 re-runs its seven configurations over many seeds
 (:mod:`dqn_lessons.experiments`) and asks which of its claims survive. This module holds the
 parts of that lesson that are code rather than prose:
 
@@ -121,7 +122,7 @@ def table1_rows(
 
     >>> rows = table1_rows()
     >>> [k for k in rows[0] if k not in ("config", "paper score", "read from")]
-    ['memory', 'n_clusters', 'weighting', 'exploration']
+    ['memory', 'n_clusters', 'weighting', 'exploration', 'epsilon_increment', 'epsilon_mode', 'epsilon_rule']
     >>> rows[0]["paper score"], rows[0]["read from"]
     ('236 / 265', 'Fig. 5 / Fig. 9')
     """
@@ -154,7 +155,7 @@ def format_table1(rows: Sequence[dict] | None = None) -> str:
     """:func:`table1_rows` (by default of the paper's configs) as a Markdown table.
 
     >>> print(format_table1().splitlines()[2])
-    | cl1 | uniform | 1 | uniform | epsilon | 236 / 265 | Fig. 5 / Fig. 9 |
+    | cl1 | uniform | 1 | uniform | epsilon | 0.001 | linear | text | 236 / 265 | Fig. 5 / Fig. 9 |
     """
     rows = table1_rows() if rows is None else list(rows)
     if not rows:
@@ -543,7 +544,7 @@ def compare_view(
     run_scores: Mapping[str, Sequence[float]],
     run_scored: Mapping[str, Sequence[np.ndarray]],
     configs: Sequence[str],
-    window: int | None = 100,
+    window: int | None = None,
     paper_values: Mapping[str, float] | None = None,
     n_resamples: int = 2000,
 ) -> Figure:
@@ -553,7 +554,8 @@ def compare_view(
         run_scores: ``{config: (n,) run scores}`` (``Results.scores()``).
         run_scored: ``{config: [scored-episode arrays]}`` (``Results.scored()``).
         configs: the chosen configs (at least one), drawn in this order.
-        window: the running average's window (None: the average so far).
+        window: None (default) for the paper's Fig. 6 curve, the cumulative average so far;
+            an int for a trailing mean over that many scored episodes instead.
         paper_values: the paper's values to mark on the bars (default: Fig. 5's and Fig. 9's,
             where Fig. 9's plain-DQN value gives way to Fig. 5's).
         n_resamples: bootstrap resamples for the bars' CIs (2000 keeps it well under a second).
@@ -586,7 +588,11 @@ def compare_view(
         {c: run_scored[c] for c in configs},
         window=window,
         ax=right,
-        title="Fig. 6: running average, mean over seeds, 95 % band",
+        title=(
+            "Fig. 6: cumulative average, mean over seeds, 95 % band"
+            if window is None
+            else f"trailing mean of {window} episodes (not Fig. 6's curve), 95 % band"
+        ),
     )
     return fig
 

@@ -25,6 +25,7 @@ from dqn_lessons.envs import make_cartpole, make_frozen_lake
 from dqn_lessons.seeding import SeedLike
 from dqn_lessons.tabular import (
     CARTPOLE_BOUNDS,
+    MaximisationBiasResult,
     count_visited_cells,
     greedy_policy,
     optimal_actions,
@@ -38,6 +39,7 @@ from dqn_lessons.tabular import (
 __all__ = [
     "FROZEN_LAKE_ARROWS",
     "plot_convergence",
+    "plot_maximisation_bias",
     "plot_policy_comparison",
     "plot_q_learning_curve",
     "plot_table_growth",
@@ -105,14 +107,20 @@ def plot_value_heatmap(
     vmin: float | None = None,
     vmax: float | None = None,
 ) -> Axes:
-    """FrozenLake grid coloured by ``V`` with the greedy action drawn as an arrow.
+    """FrozenLake grid coloured by ``V`` with the greedy action(s) drawn as arrows.
 
     Holes (``H``) and the goal (``G``) are labelled instead of getting an arrow (their action
     does not matter); the start is marked ``S`` next to its arrow.
 
+    Ties are drawn as ties: given a ``bool[S, A]`` mask of the greedy actions (e.g.
+    ``optimal_actions(Q)``), a cell gets one arrow from its centre per greedy action, and a
+    dot when *all* actions are equally good (e.g. every cell whose values are all 0). A single
+    ``int[S]`` policy draws exactly one arrow per cell, centred.
+
     Args:
         V: ``float[nrow * ncol]`` state values (row-major, as FrozenLake numbers states).
-        policy: ``int[nrow * ncol]`` actions (0 left, 1 down, 2 right, 3 up) or None.
+        policy: ``int[nrow * ncol]`` actions (0 left, 1 down, 2 right, 3 up), or
+            ``bool[nrow * ncol, 4]`` greedy-action mask (ties allowed), or None.
         desc: the map, ``env.unwrapped.desc`` (bytes array) or a list of strings.
         ax: axes to draw on; a new figure if None.
         title: axes title.
@@ -130,8 +138,20 @@ def plot_value_heatmap(
         )
     if policy is not None:
         policy = np.asarray(policy)
-        if policy.shape != V.shape:
-            raise ValueError(f"policy must have shape {V.shape}, got {policy.shape}")
+        n_actions = len(FROZEN_LAKE_ARROWS)
+        if policy.ndim == 2:
+            if policy.shape != (V.shape[0], n_actions) or policy.dtype != bool:
+                raise ValueError(
+                    f"policy as a greedy-action mask must be bool of shape "
+                    f"({V.shape[0]}, {n_actions}), got {policy.dtype} of shape {policy.shape}"
+                )
+            if not np.all(policy.any(axis=1)):
+                raise ValueError("policy mask must mark at least one action in every state")
+        elif policy.shape != V.shape:
+            raise ValueError(
+                f"policy must have shape {V.shape} (one action per state) or "
+                f"({V.shape[0]}, {n_actions}) (a greedy-action mask), got {policy.shape}"
+            )
     ax = _new_axes(ax)
     image = ax.imshow(V.reshape(nrow, ncol), cmap="viridis", vmin=vmin, vmax=vmax)
     ax.figure.colorbar(image, ax=ax, label="value")
@@ -172,31 +192,68 @@ def plot_value_heatmap(
                 fontweight="bold",
             )
     if policy is not None:
-        keep = np.array([c not in ("H", "G") for c in grid.ravel()])
-        states = np.flatnonzero(keep)
-        rows, cols = np.divmod(states, ncol)
-        directions = FROZEN_LAKE_ARROWS[policy[states]]
-        length = 0.45 if not small else 0.6
-        ax.quiver(
-            cols,
-            rows - (0.08 if not small else 0.0),
-            directions[:, 0],
-            directions[:, 1],
-            color="white",
-            pivot="middle",
-            scale=1.0 / length,
-            scale_units="xy",
-            width=0.012,
-            headwidth=4,
-            edgecolor="black",
-            linewidth=0.5,
-        )
+        _draw_policy(ax, policy, grid, small)
     ax.set_xticks(range(ncol))
     ax.set_yticks(range(nrow))
     ax.set_xlabel("column")
     ax.set_ylabel("row")
     ax.set_title(title)
     return ax
+
+
+def _draw_policy(ax: Axes, policy: np.ndarray, grid: np.ndarray, small: bool) -> None:
+    """Arrows for ``int[S]`` actions or a ``bool[S, A]`` greedy mask (dots for all-equal)."""
+    nrow, ncol = grid.shape
+    keep = np.flatnonzero([c not in ("H", "G") for c in grid.ravel()])
+    lift = 0.08 if not small else 0.0
+    style = {
+        "color": "white",
+        "scale_units": "xy",
+        "width": 0.012,
+        "headwidth": 4,
+        "edgecolor": "black",
+        "linewidth": 0.5,
+    }
+    if policy.ndim == 1:
+        rows, cols = np.divmod(keep, ncol)
+        directions = FROZEN_LAKE_ARROWS[policy[keep]]
+        length = 0.45 if not small else 0.6
+        ax.quiver(
+            cols,
+            rows - lift,
+            directions[:, 0],
+            directions[:, 1],
+            pivot="middle",
+            scale=1.0 / length,
+            **style,
+        )
+        return
+    all_tied = policy[keep].all(axis=1)
+    arrow_states, arrow_actions = np.nonzero(policy[keep[~all_tied]])
+    states = keep[~all_tied][arrow_states]
+    rows, cols = np.divmod(states, ncol)
+    directions = FROZEN_LAKE_ARROWS[arrow_actions].reshape(-1, 2)
+    length = 0.3 if not small else 0.38
+    ax.quiver(
+        cols,
+        rows - lift,
+        directions[:, 0],
+        directions[:, 1],
+        pivot="tail",
+        scale=1.0 / length,
+        **style,
+    )
+    dot_rows, dot_cols = np.divmod(keep[all_tied], ncol)
+    ax.scatter(
+        dot_cols,
+        dot_rows - lift,
+        s=40 if not small else 20,
+        color="white",
+        edgecolors="black",
+        linewidths=0.5,
+        zorder=3,
+        label="all actions tie",
+    )
 
 
 def plot_convergence(
@@ -288,6 +345,57 @@ def plot_policy_comparison(
     return fig
 
 
+def plot_maximisation_bias(
+    results: dict[str, MaximisationBiasResult],
+    epsilon: float,
+    true_left_value: float,
+) -> Figure:
+    """The maximisation-bias experiment: % left from A, and the estimate of Q(A, left).
+
+    Args:
+        results: label -> ``maximisation_bias(...)`` result (e.g. Q-learning, double Q-learning),
+            all with the same number of episodes.
+        epsilon: the ε used; the dashed line ``ε / 2`` is how often an ε-greedy agent that has
+            learned the optimal action (right) still goes left.
+        true_left_value: the true ``Q(A, left)`` (``γ · reward_mean``), drawn dashed.
+
+    Returns:
+        A ``Figure`` with two axes: % of runs going left per episode, and mean Q(A, left).
+
+    >>> from dqn_lessons.tabular import maximisation_bias
+    >>> fig = plot_maximisation_bias({"Q": maximisation_bias(episodes=5, runs=4, seed=0)}, 0.1, -0.1)
+    >>> [ax.get_ylabel() for ax in fig.axes]
+    ['% of runs going left from A', 'mean estimate of Q(A, left)']
+    >>> plt.close("all")
+    """
+    if not results:
+        raise ValueError("results must hold at least one labelled MaximisationBiasResult")
+    fig, (left_ax, value_ax) = plt.subplots(1, 2, figsize=(11.0, 4.0), layout="constrained")
+    for label, result in results.items():
+        episodes = np.arange(1, len(result.left) + 1)
+        left_ax.plot(episodes, 100.0 * result.left, label=label)
+        value_ax.plot(episodes, result.q_left, label=label)
+    left_ax.axhline(
+        100.0 * epsilon / 2,
+        color="grey",
+        linestyle="--",
+        label=f"optimal with ε-greedy (ε/2 = {100 * epsilon / 2:g}%)",
+    )
+    left_ax.set_ylim(0.0, 100.0)
+    left_ax.set_xlabel("episode")
+    left_ax.set_ylabel("% of runs going left from A")
+    left_ax.set_title("Maximisation bias: how often the worse action is taken")
+    left_ax.legend()
+    value_ax.axhline(
+        true_left_value, color="grey", linestyle="--", label=f"true value {true_left_value:g}"
+    )
+    value_ax.set_xlabel("episode")
+    value_ax.set_ylabel("mean estimate of Q(A, left)")
+    value_ax.set_title("The estimate behind it")
+    value_ax.legend()
+    return fig
+
+
 def value_iteration_view(
     gamma: float = 0.99, slippery: bool = True, map_name: str = "4x4"
 ) -> Figure:
@@ -306,7 +414,7 @@ def value_iteration_view(
     fig, (heat_ax, conv_ax) = plt.subplots(1, 2, figsize=(10.0, 4.0), layout="constrained")
     plot_value_heatmap(
         result.V,
-        result.policy,
+        optimal_actions(result.Q, atol=1e-8),
         env.unwrapped.desc,
         ax=heat_ax,
         title=f"V* and greedy policy (γ = {gamma:g}, slippery = {slippery})",
@@ -350,7 +458,7 @@ def q_learning_view(
     high = float(max(V_learned.max(), optimal.V.max()))
     plot_value_heatmap(
         V_learned,
-        policy,
+        optimal_actions(learned.Q, atol=1e-8),
         env.unwrapped.desc,
         ax=learned_ax,
         title="Q-learning: max_a Q(s, a)",
@@ -359,7 +467,7 @@ def q_learning_view(
     )
     plot_value_heatmap(
         optimal.V,
-        optimal.policy,
+        optimal_actions(optimal.Q, atol=1e-8),
         env.unwrapped.desc,
         ax=optimal_ax,
         title="value iteration: V*(s)",

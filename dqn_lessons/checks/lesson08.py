@@ -1,0 +1,293 @@
+"""Checks for lesson 08 (reproducing the paper): a bootstrap interval, the IQM, P(improvement).
+
+Each check runs the learner's function on several cases and compares it with
+:mod:`dqn_lessons.stats`, the package's implementation:
+
+- :func:`check_bootstrap_ci` (exercise 08.1): the percentile bootstrap interval of a mean,
+  against ``mean_ci(..., method="percentile")`` within a Monte-Carlo tolerance;
+- :func:`check_iqm` (exercise 08.2): the interquartile mean, against :func:`~dqn_lessons.stats.iqm`;
+- :func:`check_probability_of_improvement` (exercise 08.3): P(X > Y) + ½ P(X = Y), against
+  :func:`~dqn_lessons.stats.probability_of_improvement`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from dqn_lessons.checks import Checker, ExerciseNotDone, call
+from dqn_lessons.stats import _improvement, iqm, mean_ci
+
+__all__ = ["check_bootstrap_ci", "check_iqm", "check_probability_of_improvement"]
+
+# Run scores of the kind lesson 08 loads (mean steps per scored episode), fixed for the checks.
+_TEN_RUNS = np.array([236.0, 265.0, 250.0, 241.0, 301.5, 212.25, 255.0, 248.5, 262.0, 231.75])
+# A skewed sample: one or two lucky seeds far above the rest.
+_SKEWED = np.array([180.0, 185.5, 190.0, 176.25, 182.0, 188.0, 410.0, 530.5])
+_CHECK_SEED = 20_240_611  # the check's own resampling, independent of the learner's seed
+_TOLERANCE = 0.2  # in units of the bootstrap distribution's spread s / sqrt(n)
+
+
+def _pair(value) -> tuple[float, float] | None:
+    """``value`` as two finite floats, or None."""
+    try:
+        low, high = (float(v) for v in value)
+    except (TypeError, ValueError):
+        return None
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return None
+    return low, high
+
+
+def _bootstrap_hint(got: tuple[float, float], expected: tuple[float, float], scores) -> str:
+    """Name the likely mistake from the interval's width and place."""
+    width, want = got[1] - got[0], expected[1] - expected[0]
+    raw = np.percentile(scores, [2.5, 97.5])
+    if width < 0.05 * want:
+        return (
+            "your interval has (almost) no width: did you resample WITHOUT replacement "
+            "(a permutation has the same mean every time)? Draw n indices with replacement: "
+            "rng.integers(0, n, size=(n_resamples, n))."
+        )
+    if width > 1.8 * want and raw[1] - raw[0] > 1.8 * want:
+        return (
+            "your interval is as wide as the scores themselves: take the percentiles of the "
+            "n_resamples resample MEANS, not of the scores (each resample is n draws, "
+            "averaged)."
+        )
+    if width < 0.95 * want:
+        return (
+            "your interval is too narrow: the two percentiles are 100·(1 − confidence)/2 and "
+            "100·(1 + confidence)/2 (2.5 and 97.5 for 95 %), not (1 − confidence) and "
+            "confidence."
+        )
+    return (
+        "resample n scores with replacement n_resamples times, average each resample, and "
+        "take the 100·(1 − confidence)/2 and 100·(1 + confidence)/2 percentiles of those means "
+        "(np.percentile); use the `confidence` argument, not a fixed 95 %."
+    )
+
+
+def check_bootstrap_ci(function: Callable) -> None:
+    """Check exercise 08.1, ``bootstrap_mean_ci(scores, confidence, n_resamples, seed)``.
+
+    The function must return the percentile bootstrap interval ``(low, high)`` of the mean of
+    ``scores``. The expected interval is the package's
+    ``dqn_lessons.stats.mean_ci(scores, confidence, method="percentile")`` drawn with the check's
+    own seed, so the two differ only by Monte-Carlo noise: they must agree within 0.2 standard
+    errors of the mean (``s / sqrt(n)``, the spread of the resample means), about six times
+    the standard deviation of that noise at 10 000 resamples. Cases: ten run scores at 95 %, a skewed sample at 90 %,
+    the same seed twice (identical intervals), two seeds (different draws), all-equal scores
+    (a zero-width interval) and a single run (must raise ``ValueError``, as ``mean_ci`` does).
+
+    Args:
+        function: the learner's ``bootstrap_mean_ci``.
+
+    Raises:
+        CheckFailed: naming the case, the expected and returned intervals, and a hint.
+    """
+    check = Checker("08.1", "a bootstrap confidence interval by hand")
+    for label, scores, confidence in (
+        ("10 run scores, 95 %", _TEN_RUNS, 0.95),
+        ("8 skewed run scores, 90 %", _SKEWED, 0.90),
+    ):
+        got = call(check, label, function, scores.copy(), confidence, 10_000, 0)
+        pair = _pair(got)
+        if pair is None:
+            check.fail(label, f"expected two finite numbers (low, high), got {got!r}",
+                       "return a tuple (low, high) of floats")
+        expected = mean_ci(scores, confidence, 20_000, _CHECK_SEED, method="percentile")
+        spread = float(scores.std()) / math.sqrt(scores.size)
+        tolerance = _TOLERANCE * spread
+        close = abs(pair[0] - expected.low) <= tolerance and abs(pair[1] - expected.high) <= tolerance
+        if not close:
+            check.fail(
+                label,
+                f"expected about ({expected.low:.2f}, {expected.high:.2f}) (± {tolerance:.2f}, "
+                f"Monte-Carlo noise), got ({pair[0]:.2f}, {pair[1]:.2f})",
+                _bootstrap_hint(pair, (expected.low, expected.high), scores),
+            )
+        check.passed.append(f"{label}: within ±{tolerance:.2f} of the package's interval")
+        check.ok(f"{label}: low <= mean <= high", pair[0] <= float(scores.mean()) <= pair[1],
+                 f"the interval ({pair[0]:.2f}, {pair[1]:.2f}) does not contain the mean "
+                 f"{scores.mean():.2f}", "return (low, high) in that order")
+
+    label = "the same seed twice gives the same interval"
+    first = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 2_000, 3))
+    second = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 2_000, 3))
+    check.ok(label, first is not None and first == second,
+             f"seed 3 gave {first} and then {second}",
+             "make the generator from the argument: rng = np.random.default_rng(seed); never "
+             "the global np.random functions or an unseeded default_rng()")
+    label = "another seed gives other draws"
+    other = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 2_000, 4))
+    check.ok(label, other is not None and other != first,
+             f"seeds 3 and 4 gave the same interval {first}",
+             "the resamples must come from np.random.default_rng(seed), so the seed matters")
+
+    label = "all-equal scores [5, 5, 5, 5]"
+    expected = mean_ci([5.0] * 4, method="percentile")
+    check.case(label, _pair(call(check, label, function, np.full(4, 5.0), 0.95, 1_000, 0)),
+               (expected.low, expected.high),
+               "every resample of equal scores has the same mean: the interval is (5, 5)")
+
+    label = "a single run [236.0] raises ValueError"
+    try:
+        got = function(np.array([236.0]), 0.95, 1_000, 0)
+    except ValueError:
+        check.passed.append(label)
+    except ExerciseNotDone:
+        raise
+    except Exception as error:  # noqa: BLE001 - report any other failure of the learner's code
+        check.fail(label, f"expected ValueError, your function raised {type(error).__name__}: "
+                   f"{error}", "raise ValueError('need at least 2 runs ...') when len(scores) < 2")
+    else:
+        check.fail(label, f"expected ValueError, got {got!r}",
+                   "one run has no spread to resample: every resample repeats it and the "
+                   "'interval' has zero width, which would claim certainty from one seed (the "
+                   "paper's situation). Raise ValueError when len(scores) < 2, as "
+                   "dqn_lessons.stats.mean_ci does.")
+    check.done()
+
+
+def _iqm_hint(got: float, values: np.ndarray) -> str:
+    """Name the likely mistake of an IQM by comparing with the usual wrong recipes."""
+    x = np.sort(values)
+    n = x.size
+    candidates = {
+        "nothing was cut (that is the mean): cut floor(n/4) runs from EACH end": values.mean(),
+        "sort the values before cutting (np.sort)": values[n // 4 : n - n // 4].mean(),
+    }
+    cut = round(n / 4)
+    if cut != n // 4 and n - 2 * cut > 0:
+        candidates["cut floor(n/4) values (n // 4), not round(n/4)"] = x[cut : n - cut].mean()
+    cut = math.ceil(n / 4)
+    if cut != n // 4 and n - 2 * cut > 0:
+        candidates["cut floor(n/4) values (n // 4), not ceil(n/4)"] = x[cut : n - cut].mean()
+    half = n // 2
+    start = (n - half) // 2
+    if half and half != n - 2 * (n // 4):
+        candidates[
+            "keep n - 2·floor(n/4) values, not exactly n/2 (of 10 runs: the middle 6, not 5)"
+        ] = x[start : start + half].mean()
+    q1, q3 = np.percentile(x, [25, 75])
+    inside = x[(x >= q1) & (x <= q3)]
+    if inside.size:
+        candidates[
+            "trim_mean cuts a COUNT, floor(n/4) values from each end, not the values outside "
+            "np.percentile(x, [25, 75])"
+        ] = inside.mean()
+    right = iqm(values)
+    matches = [
+        hint
+        for hint, value in candidates.items()
+        if math.isclose(float(got), float(value), rel_tol=1e-9, abs_tol=1e-9)
+        and not math.isclose(float(value), right, rel_tol=1e-9, abs_tol=1e-9)
+    ]
+    if matches:
+        return "; or: ".join(matches)
+    return "sort, cut k = floor(n/4) values from each end, average the n − 2k left"
+
+
+def check_iqm(function: Callable) -> None:
+    """Check exercise 08.2, ``interquartile_mean(scores)``.
+
+    It must equal ``scipy.stats.trim_mean(scores, 0.25)`` (the package's
+    :func:`dqn_lessons.stats.iqm`): sort, cut ``floor(n / 4)`` values from each end, average the
+    rest. Cases: 10 unsorted runs (cut 2 + 2, the middle 6), 8, 7 and 6 runs (where
+    ``round(n/4)`` and ``ceil(n/4)`` differ from the floor), ties, negative values, 3 runs and
+    1 run (nothing cut: the mean).
+
+    Args:
+        function: the learner's ``interquartile_mean``.
+
+    Raises:
+        CheckFailed: naming the case, expected and returned value, and the likely mistake.
+    """
+    check = Checker("08.2", "the interquartile mean")
+    cases = (
+        ("10 unsorted runs (cut 2 + 2, average 6)", [265.0, 236.0, 410.0, 241.0, 250.0, 120.0,
+                                                     262.0, 231.0, 255.0, 248.0]),
+        ("8 runs (cut 2 + 2)", [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 100.0]),
+        ("7 runs (cut 1 + 1)", [9.0, 1.0, 8.0, 2.0, 7.0, 3.0, 50.0]),
+        ("6 runs (cut 1 + 1; round(1.5) would cut 2)", [10.0, 40.0, 20.0, 30.0, 0.0, 90.0]),
+        ("5 runs with ties", [3.0, 3.0, 3.0, 1.0, 9.0]),
+        ("4 negative values", [-4.0, -1.0, -2.0, -30.0]),
+        ("3 runs (nothing cut)", [236.0, 265.0, 279.0]),
+        ("1 run", [236.0]),
+    )
+    for label, values in cases:
+        values = np.array(values)
+        got = call(check, label, function, values.copy())
+        expected = iqm(values)
+        try:
+            hint = _iqm_hint(float(got), values)
+        except (TypeError, ValueError):
+            hint = "return one float"
+        check.case(f"{label}: {values.tolist()}", got, expected, hint, atol=1e-9, rtol=1e-9)
+    check.done()
+
+
+def _improvement_hint(got: float, x: np.ndarray, y: np.ndarray, expected: float) -> str:
+    wins = float(np.mean(x[:, None] > y[None, :]))
+    ties = float(np.mean(x[:, None] == y[None, :]))
+    if math.isclose(got, wins) and ties:
+        return "ties count half: add 0.5 · P(X = Y)"
+    if math.isclose(got, wins + ties) and ties:
+        return "a tie is half a win, not a whole one (> for wins, == for ties, not >=)"
+    if math.isclose(got, 1.0 - expected):
+        return "the direction is swapped: count the pairs where the run of x (the variant) wins"
+    if x.size == y.size and math.isclose(got, float(np.mean(x > y) + 0.5 * np.mean(x == y))):
+        return ("compare every run of x with every run of y (all n·m pairs, e.g. "
+                "x[:, None] > y[None, :]), not x[i] with y[i]: the seeds are not paired")
+    return "average 1[x_i > y_j] + 0.5·1[x_i = y_j] over all n·m pairs (i, j)"
+
+
+def check_probability_of_improvement(function: Callable) -> None:
+    """Check exercise 08.3, ``probability_of_improvement(x, y)``.
+
+    It must return P(X > Y) + ½ P(X = Y) over all ``n × m`` pairs of a run of ``x`` and a
+    run of ``y``, as :func:`dqn_lessons.stats.probability_of_improvement`. Cases: every run
+    better, every run worse, identical samples (0.5), ties, unequal sizes (3 against 5, where
+    pairing runs elementwise is impossible), equal sizes where elementwise pairing gives another
+    answer, one run each.
+
+    Args:
+        function: the learner's ``probability_of_improvement``.
+
+    Raises:
+        CheckFailed: naming the case, expected and returned value, and the likely mistake.
+    """
+    check = Checker("08.3", "the probability of improvement")
+    cases = (
+        ("every run of x better", [300.0, 310.0, 305.0], [200.0, 210.0, 205.0]),
+        ("every run of x worse", [200.0, 210.0], [300.0, 310.0, 305.0]),
+        ("identical samples", [236.0, 265.0, 250.0], [236.0, 265.0, 250.0]),
+        ("ties between the samples", [5.0, 1.0, 4.0, 4.0], [2.0, 4.0, 3.0]),
+        ("3 runs against 5", [279.0, 240.0, 262.0], [236.0, 265.0, 250.0, 241.0, 270.0]),
+        ("4 against 4, not paired by seed", [1.0, 2.0, 3.0, 10.0], [4.0, 0.0, 5.0, 6.0]),
+        ("one run each, a tie", [250.0], [250.0]),
+    )
+    for label, x, y in cases:
+        x, y = np.array(x), np.array(y)
+        try:
+            got = function(x.copy(), y.copy())
+        except ExerciseNotDone:
+            raise
+        except Exception as error:  # noqa: BLE001 - the learner's code raised: say why
+            check.fail(
+                f"{label}: {x.size} runs against {y.size}",
+                f"your function raised {type(error).__name__}: {error}",
+                "x and y may have different lengths (different seed counts): compare all "
+                "pairs, x[:, None] > y[None, :] is an (n, m) array",
+            )
+        expected = float(_improvement(x, y))
+        try:
+            hint = _improvement_hint(float(got), x, y, expected)
+        except (TypeError, ValueError):
+            hint = "return one float in [0, 1]"
+        check.case(f"{label}: x = {x.tolist()}, y = {y.tolist()}", got, expected, hint,
+                   atol=1e-9, rtol=1e-9)
+    check.done()
