@@ -2,6 +2,11 @@
 
 * Quick mode is set here, by the test configuration itself: every notebook kernel started by
   nbmake (or by the tests) inherits ``DQN_LESSONS_QUICK=1`` and runs on small budgets.
+* nbmake executes the notebooks with :class:`dqn_lessons._execution.HeadlessClient`: nbclient
+  without its Output-widget mimic, whose messages on the shell channel could leave an executed
+  ``widgets.interact`` cell waiting forever for a reply that had already arrived
+  (jupyter/nbclient#312; the module's docstring says why). A widget's figure then lands in the
+  cell's outputs, where the figure check below counts it.
 * Every notebook must show at least one figure. nbmake only reports cell errors, so after it
   executes a notebook we look at the executed copy: a notebook whose outputs hold no
   ``image/png`` fails (this catches, e.g., ``MPLBACKEND=Agg`` silently swallowing plots).
@@ -32,10 +37,14 @@ def pytest_runtest_call(item):
     if not getattr(item, "nbmake", False):
         yield
         return
+    from nbmake import nb_run
     from nbmake.nb_run import NotebookRun
+
+    from dqn_lessons._execution import HeadlessClient
 
     executed = {}
     original = NotebookRun.execute
+    original_client = nb_run.NotebookClient
 
     def execute_and_keep(self, *args, **kwargs):
         result = original(self, *args, **kwargs)
@@ -43,10 +52,12 @@ def pytest_runtest_call(item):
         return result
 
     NotebookRun.execute = execute_and_keep
+    nb_run.NotebookClient = HeadlessClient
     try:
         outcome = yield
     finally:
         NotebookRun.execute = original
+        nb_run.NotebookClient = original_client
     if outcome.excinfo is None and "nb" in executed and count_figures(executed["nb"]) == 0:
         outcome.force_exception(
             AssertionError(f"{item.name} ran but showed no figure (no image/png output)")

@@ -25,7 +25,8 @@ import warnings
 
 import nbformat
 import pytest
-from nbclient import NotebookClient
+
+from dqn_lessons._execution import HeadlessClient
 
 ROOT = pathlib.Path(__file__).parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -59,7 +60,9 @@ WIDGET_NOTEBOOKS = [p for p in NOTEBOOKS if uses_widgets(p)]
 def run_probe(path: pathlib.Path, click_buttons: bool) -> tuple[dict, float]:
     """Execute ``path`` in a fresh kernel, then the probe in the same kernel; its report."""
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(
+    # nbclient without its Output-widget mimic: the mimic's shell messages could leave an
+    # interact cell waiting forever for its reply (jupyter/nbclient#312, dqn_lessons/_execution.py)
+    client = HeadlessClient(
         nb,
         kernel_name="python3",
         timeout=300,  # per cell: quick-mode cells take seconds; a stalled kernel fails fast
