@@ -1065,8 +1065,8 @@ class PrioritizedMemory:
     so sampling and updating cost O(log N) per transition instead of O(N).
 
     * :meth:`add` writes the ring buffer like :class:`ReplayMemory`; a new transition gets
-      the largest priority given so far (1.0 before any update), so that it is replayed at
-      least once before its TD error is known.
+      the largest priority given so far (1.0 before any update), which makes it likely (not
+      certain: sampling stays random) to be replayed soon, before its TD error is known.
     * :meth:`sample` is stratified: ``[0, total)`` is cut into ``batch_size`` equal segments
       and one prefix sum is drawn uniformly in each, then looked up in the tree. The batch's
       ``weights`` are the importance-sampling weights ``w_i = (N P(i))^-beta`` divided by the

@@ -503,6 +503,10 @@ def summarise(
     return rows
 
 
+COLLAPSED = "†"
+"""Marks an interval that collapsed to a point in :func:`format_table` (see ``report``)."""
+
+
 def _cell(value: float | None, ci: Interval | None, digits: int, signed: bool = False) -> str:
     if value is None:
         return "—"
@@ -510,6 +514,8 @@ def _cell(value: float | None, ci: Interval | None, digits: int, signed: bool = 
     text = format(value, spec)
     if ci is not None:
         text += f" [{format(ci[0], spec)}, {format(ci[1], spec)}]"
+        if ci[0] == ci[1]:
+            text += f" {COLLAPSED}"
     return text
 
 
@@ -518,7 +524,10 @@ def format_table(rows: Sequence[Row], digits: int = 1) -> str:
 
     Scores, IQMs, spreads and differences are rounded to ``digits`` decimals, probabilities to
     two; an interval follows its estimate in brackets; "—" marks what does not apply (the
-    baseline's comparison with itself, the spread of a single run).
+    baseline's comparison with itself, the spread of a single run); "†" marks an interval that
+    collapsed to a point — every bootstrap resample gave the same value, which happens when the
+    samples do not overlap at all (no run of one beat any run of the other). It is not
+    certainty: with a handful of runs the interval simply cannot resolve the probability.
 
     Args:
         rows: rows of :func:`summarise`, all with the same confidence level.
@@ -535,7 +544,7 @@ def format_table(rows: Sequence[Row], digits: int = 1) -> str:
     | config | runs | mean [95 % CI] | IQM [95 % CI] | std across runs | mean − cl1 [95 % CI] | P(better than cl1) [95 % CI] |
     | --- | ---: | ---: | ---: | ---: | ---: | ---: |
     | cl1 | 3 | 240 [230, 250] | 240 [230, 250] | 10 | — | — |
-    | norm8 | 3 | 270 [260, 280] | 270 [260, 280] | 10 | +30 [+17, +43] | 1.00 [1.00, 1.00] |
+    | norm8 | 3 | 270 [260, 280] | 270 [260, 280] | 10 | +30 [+17, +43] | 1.00 [1.00, 1.00] † |
     """
     rows = list(rows)
     if not rows:

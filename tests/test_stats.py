@@ -229,3 +229,14 @@ def test_format_table_digits_and_mixed_levels():
         format_table(rows + other)
     with pytest.raises(ValueError, match="digits"):
         format_table(rows, digits=-1)
+
+
+def test_a_collapsed_interval_is_marked():
+    from dqn_lessons.stats import COLLAPSED
+
+    rows = summarise({"cl1": [230, 250, 240], "norm8": [260, 280, 270]}, n_resamples=500)
+    table = format_table(rows)
+    norm8 = next(line for line in table.splitlines() if line.startswith("| norm8"))
+    assert norm8.endswith(f"1.00 [1.00, 1.00] {COLLAPSED} |")
+    overlapping = summarise({"cl1": [230, 250, 240], "x": [235, 260, 238]}, n_resamples=500)
+    assert COLLAPSED not in format_table(overlapping)

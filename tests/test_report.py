@@ -1,0 +1,65 @@
+"""The report of a results folder, and the shipped results' text kept equal to their data."""
+
+import pathlib
+import re
+import warnings
+
+import pytest
+
+from dqn_lessons.experiments import load_results
+from dqn_lessons.report import write_report
+from dqn_lessons.stats import COLLAPSED
+
+ROOT = pathlib.Path(__file__).parent.parent
+SHIPPED = ROOT / "results" / "paper"
+
+
+def table_lines(text: str) -> list[str]:
+    return [line for line in text.splitlines() if line.startswith("|")]
+
+
+@pytest.fixture(scope="module")
+def rebuilt(tmp_path_factory):
+    """table.md rebuilt from the shipped JSON files (figures too, into a temporary folder)."""
+    out = tmp_path_factory.mktemp("report")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an unreadable shipped file fails the test
+        results = load_results(SHIPPED)
+    write_report(results, out)
+    return (out / "table.md").read_text()
+
+
+def test_shipped_table_is_rebuilt_from_the_shipped_runs(rebuilt):
+    assert (SHIPPED / "table.md").read_text() == rebuilt, (
+        "results/paper/table.md differs from the report of the shipped runs: run "
+        "python -m dqn_lessons report results/paper"
+    )
+
+
+def test_readme_shows_the_shipped_table(rebuilt):
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- results-table -->(.*?)<!-- /results-table -->", readme, re.S)
+    assert block, "README.md has no <!-- results-table --> block"
+    assert table_lines(block.group(1)) == table_lines(rebuilt), (
+        "README's results table is not the one of results/paper/table.md: copy it over"
+    )
+
+
+def test_collapsed_intervals_are_explained(tmp_path):
+    import numpy as np
+
+    from dqn_lessons.config import DQNConfig
+    from dqn_lessons.experiments import Results, Run
+
+    def run(name, seed, score):
+        scores = np.full(5, score, dtype=np.int64)
+        return Run(name, seed, DQNConfig(name=name), scores, np.zeros(5), np.zeros(5), 5, 1.0,
+                   0, 0, True)
+
+    results = Results({
+        "cl1": [run("cl1", s, 200 + s) for s in range(3)],
+        "better": [run("better", s, 300 + s) for s in range(3)],
+    })
+    table = write_report(results, tmp_path)
+    assert f"1.00 [1.00, 1.00] {COLLAPSED}" in table
+    assert "collapsed to a point" in table and "not certainty" in table
