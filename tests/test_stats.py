@@ -184,7 +184,7 @@ def test_summarise_without_baseline_has_no_comparisons():
 
 
 def _parse(cell: str) -> tuple[float | None, tuple[float, float] | None]:
-    match = re.fullmatch(r"([+-]?[\d.]+)(?: \[([+-]?[\d.]+), ([+-]?[\d.]+)\])?", cell)
+    match = re.fullmatch(r"([+-]?[\d.]+)(?: \[([+-]?[\d.]+), ([+-]?[\d.]+)\](?: †)?)?", cell)
     if cell == "—":
         return None, None
     assert match, cell
