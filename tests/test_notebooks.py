@@ -129,3 +129,10 @@ def test_exercise_headings_match_the_decorators(path):
             f"{path.name}: the heading of exercise {number} (cell {heading}) must come before its "
             f"@exercise cell (cell {decorated}), and no other exercise heading between"
         )
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_notebook_is_valid_nbformat(path):
+    import nbformat
+
+    nbformat.validate(nbformat.read(path, as_version=4))  # e.g. no cell ids before nbformat 4.5

@@ -14,6 +14,8 @@ Two pieces every lesson uses:
 * :func:`exercise` marks the learner's function with the exercise's name. Called while still
   unfinished, it raises :class:`ExerciseNotDone` with one clear sentence ("Exercise 02.1 (the
   TD update) is not done yet …"), in the check cell *and* in any later cell that uses it.
+* In a notebook, importing this module also makes a ``NameError`` say, while an exercise is
+  unfinished, that the missing name is probably the result of a cell that stopped at it.
 * :class:`Checker` collects cases: ``check.case(label, got, expected, hint=...)`` compares
   (numbers with a tolerance, arrays elementwise, anything else with ``==``) and
   ``check.done()`` prints the summary.
@@ -66,6 +68,38 @@ def _label(number: str, title: str) -> str:
     return f"Exercise {number} ({title})"
 
 
+_UNFINISHED: dict[str, str] = {}
+"""Exercises whose function raised ExerciseNotDone and has not run since: number → label."""
+
+
+def _name_error_hint(shell, etype, evalue, tb, tb_offset=None):
+    """IPython handler for NameError: if an exercise is unfinished, the missing name is most
+    likely the result of a cell that stopped at it — say which exercise to finish."""
+    if _UNFINISHED:
+        *others, latest = _UNFINISHED.values()
+        text = (
+            f"{latest} is not done yet, and this cell needs a result of an earlier cell that "
+            f"stopped there ({evalue}). Finish it, then run the cells after it again."
+        )
+        if others:
+            text += f" (Also not done yet: {', '.join(others)}.)"
+        error = ExerciseNotDone(text)
+        shell.showtraceback((ExerciseNotDone, error, tb), tb_offset=tb_offset)
+    else:
+        shell.showtraceback((etype, evalue, tb), tb_offset=tb_offset)
+
+
+def _install_name_error_hint() -> None:
+    """In a notebook (IPython), route NameErrors through :func:`_name_error_hint`."""
+    try:
+        from IPython import get_ipython
+    except ImportError:  # pragma: no cover - IPython is a dependency of the notebooks only
+        return
+    shell = get_ipython()
+    if shell is not None and hasattr(shell, "set_custom_exc"):
+        shell.set_custom_exc((NameError,), _name_error_hint)
+
+
 def exercise(number: str, title: str) -> Callable[[Callable], Callable]:
     """Mark a learner's function as exercise ``number`` ("02.1") titled ``title``.
 
@@ -78,14 +112,17 @@ def exercise(number: str, title: str) -> Callable[[Callable], Callable]:
         @functools.wraps(function)
         def wrapper(*args, **kwargs):
             try:
-                return function(*args, **kwargs)
+                result = function(*args, **kwargs)
             except ExerciseNotDone:
                 raise
             except NotImplementedError:
+                _UNFINISHED[number] = _label(number, title)
                 raise ExerciseNotDone(
                     f"{_label(number, title)} is not done yet: write your code in its cell "
                     "(replace the `raise NotImplementedError` line) and run that cell again."
                 ) from None
+            _UNFINISHED.pop(number, None)
+            return result
 
         wrapper.exercise = (number, title)
         return wrapper
@@ -192,6 +229,9 @@ def call(check: Checker, label: str, function: Callable, *args, **kwargs) -> Any
         raise
     except Exception as error:  # the learner's code raised: say where, briefly
         check.fail(label, f"your function raised {type(error).__name__}: {error}")
+
+
+_install_name_error_hint()
 
 
 def __getattr__(name: str):
