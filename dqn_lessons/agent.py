@@ -147,7 +147,8 @@ class DQNAgent:
         """One gradient step on ``batch``; returns the loss (mean squared TD error).
 
         With importance-sampling ``batch.weights`` (prioritized replay) the squared errors are
-        weighted. The TD errors Q(s, a) − y are kept in ``last_td_errors`` ((B,) float32) for
+        weighted. The errors Q(s, a) − y (= −δ in the lessons' notation δ = y − Q(s, a); only
+        their size matters) are kept in ``last_td_errors`` ((B,) float32) for
         ``PrioritizedMemory.update_priorities``.
         """
         states = torch.from_numpy(batch.states)
