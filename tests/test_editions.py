@@ -439,7 +439,8 @@ def kernel():
     run_sync(manager.shutdown_kernel)(now=True)
 
 
-# Before each notebook: close the figures and delete the names the notebooks before it made.
+# Before each notebook: close the figures, delete the names the notebooks before it made and
+# forget the exercises they left unfinished (an earlier test ran every check on its stub).
 # (Not `%reset -f`: it also deletes `__main__.__spec__`, which multiprocessing needs.)
 RESET = """\
 import matplotlib.pyplot as _plt
@@ -450,6 +451,8 @@ except NameError:
     _names_of_a_fresh_kernel = set(globals())
 for _name in [n for n in globals() if n not in _names_of_a_fresh_kernel and n[0] != "_"]:
     del globals()[_name]
+import dqn_lessons.checks as _checks
+_checks._UNFINISHED.clear()  # what a fresh kernel knows: no exercise has stopped yet
 """
 
 
