@@ -94,8 +94,7 @@ def reference_flatten(transition: tuple) -> np.ndarray:
     """(s, a, r, s', done) as one flat numpy vector, built through Python lists."""
     state, action, reward, next_state, done = transition
     return np.array(
-        np.squeeze(state).tolist() + [action] + [reward] + np.squeeze(next_state).tolist()
-        + [done]
+        np.squeeze(state).tolist() + [action] + [reward] + np.squeeze(next_state).tolist() + [done]
     )
 
 
@@ -107,8 +106,9 @@ class ReferenceClusterMemory:
     that reads ``deque[0]`` directly, to show how much of the cost that step is.
     """
 
-    def __init__(self, memory_size: int, batch_size: int, clusters: int,
-                 materialise: bool = True) -> None:
+    def __init__(
+        self, memory_size: int, batch_size: int, clusters: int, materialise: bool = True
+    ) -> None:
         self.buffer: list[deque] = []
         self.memory_size = memory_size
         self.batch_size = batch_size
@@ -187,8 +187,15 @@ class NaivePrioritizedMemory:
         slots = np.minimum(np.searchsorted(cumulative, prefix_sums, side="right"), self.size - 1)
         chosen = self.priorities[slots]
         weights = ((chosen.min() / chosen) ** self.beta).astype(np.float32)
-        return (self.states[slots], self.actions[slots], self.rewards[slots],
-                self.next_states[slots], self.terminated[slots], slots, weights)
+        return (
+            self.states[slots],
+            self.actions[slots],
+            self.rewards[slots],
+            self.next_states[slots],
+            self.terminated[slots],
+            slots,
+            weights,
+        )
 
     def update_priorities(self, indices, td_errors) -> None:
         priorities = (np.abs(td_errors) + 1e-6) ** self.alpha
@@ -313,36 +320,101 @@ def comparison_table(repeats: int, quick: bool) -> None:
     fast, slow = (200, 5) if quick else (1000, 20)
     rows = [
         # (operation, ours, reference, goal, our calls, reference calls)
-        ("uniform sample (yardstick)", lambda: uniform.sample(BATCH_SIZE),
-         reference.sample_uniform, None, fast, slow * 5),
-        ("quantile sample, rank bins", lambda: rank.sample(BATCH_SIZE),
-         reference.sample_quantiles, 100, fast, slow),
-        ("quantile sample, width bins", lambda: width.sample(BATCH_SIZE),
-         reference.sample_quantiles, 100, fast, slow),
-        ("cluster add (k=8)", stream_adder(clusters, False),
-         stream_adder(reference_clusters, True), 50, fast, slow * 5),
-        ("cluster weighted sample (k=8)", lambda: clusters.sample(BATCH_SIZE, state=current),
-         lambda: reference_clusters.weighted_sample(current.reshape(1, -1)), 100, fast, slow * 5),
-        ("  vs lean reference: add", stream_adder(clusters, False),
-         stream_adder(lean_clusters, True), None, fast, slow * 5),
-        ("  vs lean reference: weighted sample",
-         lambda: clusters.sample(BATCH_SIZE, state=current),
-         lambda: lean_clusters.weighted_sample(current.reshape(1, -1)), None, fast, slow * 5),
+        (
+            "uniform sample (yardstick)",
+            lambda: uniform.sample(BATCH_SIZE),
+            reference.sample_uniform,
+            None,
+            fast,
+            slow * 5,
+        ),
+        (
+            "quantile sample, rank bins",
+            lambda: rank.sample(BATCH_SIZE),
+            reference.sample_quantiles,
+            100,
+            fast,
+            slow,
+        ),
+        (
+            "quantile sample, width bins",
+            lambda: width.sample(BATCH_SIZE),
+            reference.sample_quantiles,
+            100,
+            fast,
+            slow,
+        ),
+        (
+            "cluster add (k=8)",
+            stream_adder(clusters, False),
+            stream_adder(reference_clusters, True),
+            50,
+            fast,
+            slow * 5,
+        ),
+        (
+            "cluster weighted sample (k=8)",
+            lambda: clusters.sample(BATCH_SIZE, state=current),
+            lambda: reference_clusters.weighted_sample(current.reshape(1, -1)),
+            100,
+            fast,
+            slow * 5,
+        ),
+        (
+            "  vs lean reference: add",
+            stream_adder(clusters, False),
+            stream_adder(lean_clusters, True),
+            None,
+            fast,
+            slow * 5,
+        ),
+        (
+            "  vs lean reference: weighted sample",
+            lambda: clusters.sample(BATCH_SIZE, state=current),
+            lambda: lean_clusters.weighted_sample(current.reshape(1, -1)),
+            None,
+            fast,
+            slow * 5,
+        ),
         # reference = NaivePrioritizedMemory (O(N) cumulative sum), not the paper's code
-        ("prioritized add (vs naive PER)", stream_adder(prioritized, False),
-         stream_adder(naive_prioritized, False), None, fast, fast),
-        ("prioritized sample (vs naive PER)", lambda: prioritized.sample(BATCH_SIZE),
-         lambda: naive_prioritized.sample(BATCH_SIZE), None, fast, fast),
-        ("prioritized update_priorities (vs naive)", prioritized_updater(prioritized),
-         prioritized_updater(naive_prioritized), None, fast, fast),
+        (
+            "prioritized add (vs naive PER)",
+            stream_adder(prioritized, False),
+            stream_adder(naive_prioritized, False),
+            None,
+            fast,
+            fast,
+        ),
+        (
+            "prioritized sample (vs naive PER)",
+            lambda: prioritized.sample(BATCH_SIZE),
+            lambda: naive_prioritized.sample(BATCH_SIZE),
+            None,
+            fast,
+            fast,
+        ),
+        (
+            "prioritized update_priorities (vs naive)",
+            prioritized_updater(prioritized),
+            prioritized_updater(naive_prioritized),
+            None,
+            fast,
+            fast,
+        ),
     ]
     yardstick = median_time(lambda: uniform.sample(BATCH_SIZE), repeats, fast)
-    print(f"Memory {MEMORY_SIZE}, batch {BATCH_SIZE}, state_dim {STATE_DIM}, k={N_CLUSTERS}; "
-          f"median of {repeats} repeats.")
-    print("reference = the paper's public code's approach, re-implemented in this file; for "
-          "the prioritized rows, NaivePrioritizedMemory (O(N) cumsum + searchsorted).\n")
-    header = (f"{'operation':42s} {'ours':>11s} {'reference':>11s} {'ratio':>8s} "
-              f"{'goal':>7s} {'ours/yardstick':>15s}")
+    print(
+        f"Memory {MEMORY_SIZE}, batch {BATCH_SIZE}, state_dim {STATE_DIM}, k={N_CLUSTERS}; "
+        f"median of {repeats} repeats."
+    )
+    print(
+        "reference = the paper's public code's approach, re-implemented in this file; for "
+        "the prioritized rows, NaivePrioritizedMemory (O(N) cumsum + searchsorted).\n"
+    )
+    header = (
+        f"{'operation':42s} {'ours':>11s} {'reference':>11s} {'ratio':>8s} "
+        f"{'goal':>7s} {'ours/yardstick':>15s}"
+    )
     print(header)
     print("-" * len(header))
     for name, ours, ref, goal, our_calls, ref_calls in rows:
@@ -351,11 +423,15 @@ def comparison_table(repeats: int, quick: bool) -> None:
         ratio = ref_time / ours_time
         goal_text = "" if goal is None else (f">={goal}x " + ("ok" if ratio >= goal else "MISS"))
         ratio_text = f"{ratio:7.0f}x" if ratio >= 10 else f"{ratio:7.2f}x"  # < 1: ours slower
-        print(f"{name:42s} {fmt(ours_time)} {fmt(ref_time)} {ratio_text} {goal_text:>7s} "
-              f"{ours_time / yardstick:14.1f}x")
+        print(
+            f"{name:42s} {fmt(ours_time)} {fmt(ref_time)} {ratio_text} {goal_text:>7s} "
+            f"{ours_time / yardstick:14.1f}x"
+        )
     _, refills = width.sample(BATCH_SIZE), width.last_refills
-    print(f"\n(width bins on this memory refilled {refills} of {BATCH_SIZE} draws; the "
-          f"reference fell back to uniform for any feature with an empty bin.)")
+    print(
+        f"\n(width bins on this memory refilled {refills} of {BATCH_SIZE} draws; the "
+        f"reference fell back to uniform for any feature with an empty bin.)"
+    )
 
 
 def capacity_table(repeats: int, capacities: list[int]) -> None:
@@ -399,8 +475,10 @@ def capacity_table(repeats: int, capacities: list[int]) -> None:
 
 
 def cluster_count_table(repeats: int, counts: list[int], with_reference: bool) -> None:
-    print(f"\nScaling with the number of clusters k (memory {MEMORY_SIZE}, batch {BATCH_SIZE}, "
-          f"normalised weights)")
+    print(
+        f"\nScaling with the number of clusters k (memory {MEMORY_SIZE}, batch {BATCH_SIZE}, "
+        f"normalised weights)"
+    )
     header = f"{'k':>4s} {'add':>11s} {'sample':>11s}"
     if with_reference:
         header += f" {'ref add':>11s} {'ref sample':>11s}"
@@ -414,8 +492,10 @@ def cluster_count_table(repeats: int, counts: list[int], with_reference: bool) -
             ClusterMemory(MEMORY_SIZE, STATE_DIM, k, weighting="normalised", seed=0), fill
         )
         extra = iter(stream * 1000)
-        line = (f"{k:4d} {fmt(median_time(lambda m=memory, e=extra: m.add(*next(e)), repeats, 300))}"
-                f" {fmt(median_time(lambda m=memory: m.sample(BATCH_SIZE, state=current), repeats, 300))}")
+        line = (
+            f"{k:4d} {fmt(median_time(lambda m=memory, e=extra: m.add(*next(e)), repeats, 300))}"
+            f" {fmt(median_time(lambda m=memory: m.sample(BATCH_SIZE, state=current), repeats, 300))}"
+        )
         if with_reference:
             reference = filled_reference(ReferenceClusterMemory(MEMORY_SIZE, BATCH_SIZE, k), fill)
             ref_extra = iter(stream * 1000)
@@ -425,9 +505,11 @@ def cluster_count_table(repeats: int, counts: list[int], with_reference: bool) -
             if k == 1:  # the code's normalised weights are 0 / 0 = NaN for one cluster
                 ref_sample_text = f"{'NaN weight':>11s}"
             else:
-                ref_sample_text = fmt(median_time(
-                    lambda r=reference: r.weighted_sample(current.reshape(1, -1)), repeats, 20
-                ))
+                ref_sample_text = fmt(
+                    median_time(
+                        lambda r=reference: r.weighted_sample(current.reshape(1, -1)), repeats, 20
+                    )
+                )
             line += f" {fmt(ref_add)} {ref_sample_text}"
         print(line)
 

@@ -79,9 +79,13 @@ def main() -> None:
         )
         out = subprocess.run(
             [sys.executable, "-c", RSS_PROBE, str(args.steps)],
-            capture_output=True, text=True, check=True,
+            capture_output=True,
+            text=True,
+            check=True,
         )
-        print(f"peak RSS of train_many(norm8, S = 32): {int(out.stdout.split()[-1]) / 1024:.0f} MiB")
+        print(
+            f"peak RSS of train_many(norm8, S = 32): {int(out.stdout.split()[-1]) / 1024:.0f} MiB"
+        )
 
 
 if __name__ == "__main__":

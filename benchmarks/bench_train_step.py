@@ -52,7 +52,10 @@ def floor_step(batch, net_seed: int = 0):
     """A bare forward + backward + Adam step, written the plain way (two forwards)."""
     generator = torch.Generator().manual_seed(net_seed)
     net = torch.nn.Sequential(
-        torch.nn.Linear(4, 64), torch.nn.ReLU(), torch.nn.Linear(64, 64), torch.nn.ReLU(),
+        torch.nn.Linear(4, 64),
+        torch.nn.ReLU(),
+        torch.nn.Linear(64, 64),
+        torch.nn.ReLU(),
         torch.nn.Linear(64, 2),
     )
     for p in net.parameters():

@@ -63,71 +63,122 @@ def build_parser() -> argparse.ArgumentParser:
         description="Train each config for each seed under lesson 08's protocol (1000 scored "
         "episodes from ε ≤ ε_min + 0.01), one result file per run; finished runs are skipped.",
     )
-    rep.add_argument("--configs", type=_config_names, default=list(PAPER_CONFIGS),
-                     help=f"configs, comma- or space-separated (default: Table 1's "
-                          f"{','.join(PAPER_CONFIGS)}; known: {','.join(KNOWN_CONFIGS)})")
+    rep.add_argument(
+        "--configs",
+        type=_config_names,
+        default=list(PAPER_CONFIGS),
+        help=f"configs, comma- or space-separated (default: Table 1's "
+        f"{','.join(PAPER_CONFIGS)}; known: {','.join(KNOWN_CONFIGS)})",
+    )
     rep.add_argument("--seeds", type=_positive, default=10, help="seeds 0 .. N-1 (default 10)")
-    rep.add_argument("--first-seed", type=_non_negative, default=0,
-                     help="first seed (default 0)")
-    rep.add_argument("--out", type=Path, default=Path("results/paper"),
-                     help="results folder (default results/paper)")
-    rep.add_argument("--workers", type=_positive, default=None,
-                     help="worker processes (default: one per core)")
-    rep.add_argument("--seeds-per-task", type=_positive, default=10,
-                     help="seeds trained together by train_many (default 10)")
+    rep.add_argument("--first-seed", type=_non_negative, default=0, help="first seed (default 0)")
+    rep.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/paper"),
+        help="results folder (default results/paper)",
+    )
+    rep.add_argument(
+        "--workers", type=_positive, default=None, help="worker processes (default: one per core)"
+    )
+    rep.add_argument(
+        "--seeds-per-task",
+        type=_positive,
+        default=10,
+        help="seeds trained together by train_many (default 10)",
+    )
     rep.add_argument("--quick", action="store_true", help="tiny budgets (a smoke run)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
-    rep.add_argument("--force", action="store_true",
-                     help="rerun runs whose files exist (each file is replaced atomically)")
-    rep.add_argument("--allow-dirty", action="store_true",
-                     help="run even if the working tree has uncommitted changes (the files "
-                          "record git_clean=false)")
+    rep.add_argument(
+        "--force",
+        action="store_true",
+        help="rerun runs whose files exist (each file is replaced atomically)",
+    )
+    rep.add_argument(
+        "--allow-dirty",
+        action="store_true",
+        help="run even if the working tree has uncommitted changes (the files "
+        "record git_clean=false)",
+    )
 
     ver = commands.add_parser(
-        "verify", help="re-run stored runs from their files and check the scores match exactly",
+        "verify",
+        help="re-run stored runs from their files and check the scores match exactly",
         description="Re-run (config, seed) pairs of a results folder from the config stored in "
         "each file and compare the scores exactly; exit 1 on any mismatch. A full-length run "
         "takes minutes (results/paper/README.md says how long).",
     )
     ver.add_argument("results", type=Path, help="the results folder")
-    ver.add_argument("--configs", type=lambda t: [n for n in t.replace(",", " ").split() if n],
-                     default=None, help="configs to check (default: all in the folder)")
-    ver.add_argument("--sample", type=_positive, default=None,
-                     help="check the first N seeds of each config (default: all)")
-    ver.add_argument("--workers", type=_positive, default=1,
-                     help="worker processes, one config per task (default 1)")
+    ver.add_argument(
+        "--configs",
+        type=lambda t: [n for n in t.replace(",", " ").split() if n],
+        default=None,
+        help="configs to check (default: all in the folder)",
+    )
+    ver.add_argument(
+        "--sample",
+        type=_positive,
+        default=None,
+        help="check the first N seeds of each config (default: all)",
+    )
+    ver.add_argument(
+        "--workers",
+        type=_positive,
+        default=1,
+        help="worker processes, one config per task (default 1)",
+    )
 
     report = commands.add_parser(
-        "report", help="summary table and figures of a results folder",
+        "report",
+        help="summary table and figures of a results folder",
         description="Read a results folder, print the summary table (means with 95%% "
         "bootstrap CIs, IQM, differences against cl1) and write it with the figures into it.",
     )
     report.add_argument("results", type=Path, help="the results folder")
-    report.add_argument("--out", type=Path, default=None,
-                        help="where to write table.md and figures (default: the results folder)")
+    report.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="where to write table.md and figures (default: the results folder)",
+    )
     report.add_argument("--baseline", default="cl1", help="the config compared against")
 
     one = commands.add_parser(
-        "train", help="train one config for one seed under the protocol",
+        "train",
+        help="train one config for one seed under the protocol",
         description="Train one (config, seed) under lesson 08's protocol and print its score.",
     )
-    one.add_argument("--config", required=True, type=lambda t: _config_names(t)[0],
-                     help=f"one of {', '.join(KNOWN_CONFIGS)}")
+    one.add_argument(
+        "--config",
+        required=True,
+        type=lambda t: _config_names(t)[0],
+        help=f"one of {', '.join(KNOWN_CONFIGS)}",
+    )
     one.add_argument("--seed", type=_non_negative, default=0, help="the seed (default 0)")
-    one.add_argument("--out", type=Path, default=None,
-                     help="also write the result file into this results folder")
+    one.add_argument(
+        "--out", type=Path, default=None, help="also write the result file into this results folder"
+    )
     one.add_argument("--quick", action="store_true", help="tiny budgets (a smoke run)")
 
     ex = commands.add_parser(  # dqn_lessons/editions.py
-        "exercises", help="write the learner's edition (solutions cleared) of the notebooks",
+        "exercises",
+        help="write the learner's edition (solutions cleared) of the notebooks",
         description="Copy every notebook of the teacher's edition with each region from "
         "'### BEGIN SOLUTION' to '### END SOLUTION' replaced by nbgrader's stub "
         "(# YOUR CODE HERE / raise NotImplementedError()) and outputs cleared.",
     )
-    ex.add_argument("--out", type=Path, required=True,
-                    help="the learner's edition's folder (the course commits it as exercises)")
-    ex.add_argument("--src", type=Path, default=Path("notebooks"),
-                    help="the teacher's edition's folder (default notebooks)")
+    ex.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="the learner's edition's folder (the course commits it as exercises)",
+    )
+    ex.add_argument(
+        "--src",
+        type=Path,
+        default=Path("notebooks"),
+        help="the teacher's edition's folder (default notebooks)",
+    )
     return parser
 
 
@@ -154,23 +205,36 @@ def _reproduce(args, command: str) -> int:
     total = len(args.configs) * len(seeds)
     present = present_runs(args.configs, seeds, args.out)
     if present == total and not args.force:
-        print(f"{present} of {total} runs present in {args.out}, nothing to do; `--force` "
-              f"reruns, `python -m dqn_lessons verify {args.out}` checks")
+        print(
+            f"{present} of {total} runs present in {args.out}, nothing to do; `--force` "
+            f"reruns, `python -m dqn_lessons verify {args.out}` checks"
+        )
         return 0
     commit, clean = git_state(exclude=args.out)
     if clean is False and not args.allow_dirty:
-        print(f"error: the working tree of commit {commit[:12]} has uncommitted changes (the "
-              f"results folder aside): shipped results must come from a commit. Commit first, "
-              f"or pass --allow-dirty (the files then record git_clean=false).", file=sys.stderr)
+        print(
+            f"error: the working tree of commit {commit[:12]} has uncommitted changes (the "
+            f"results folder aside): shipped results must come from a commit. Commit first, "
+            f"or pass --allow-dirty (the files then record git_clean=false).",
+            file=sys.stderr,
+        )
         return 2
     todo = total if args.force else total - present
-    print(f"{present} of {total} runs present in {args.out}; running {todo}"
-          + (" (--force: rerunning all)" if args.force else ""))
+    print(
+        f"{present} of {total} runs present in {args.out}; running {todo}"
+        + (" (--force: rerunning all)" if args.force else "")
+    )
     executor = default_executor(args.workers)
     try:
         run_grid(
-            args.configs, seeds, args.out, executor=executor, progress=not args.no_progress,
-            quick=args.quick, seeds_per_task=args.seeds_per_task, command=command,
+            args.configs,
+            seeds,
+            args.out,
+            executor=executor,
+            progress=not args.no_progress,
+            quick=args.quick,
+            seeds_per_task=args.seeds_per_task,
+            command=command,
             force=args.force,
         )
     finally:
@@ -189,8 +253,9 @@ def _verify(args) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            checked = verify_runs(args.results, configs=args.configs, sample=args.sample,
-                                  executor=executor)
+            checked = verify_runs(
+                args.results, configs=args.configs, sample=args.sample, executor=executor
+            )
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -204,8 +269,10 @@ def _verify(args) -> int:
         ]
         print(f"{v.name:>14s} seed {v.seed:<3d} {v.detail}  [made at {commit}, {clean}]")
     mismatches = sum(not v.match for v in checked)
-    print(f"{len(checked) - mismatches} of {len(checked)} runs match exactly "
-          f"({time.perf_counter() - start:.0f} s)")
+    print(
+        f"{len(checked) - mismatches} of {len(checked)} runs match exactly "
+        f"({time.perf_counter() - start:.0f} s)"
+    )
     return 1 if mismatches else 0
 
 

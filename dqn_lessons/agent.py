@@ -33,7 +33,11 @@ from .networks import QNetwork
 from .seeding import child_seed
 
 __all__ = [
-    "DQNAgent", "apply_gradient_step", "bootstrap_targets", "target_network_values", "torch_threads",
+    "DQNAgent",
+    "apply_gradient_step",
+    "bootstrap_targets",
+    "target_network_values",
+    "torch_threads",
 ]
 
 
@@ -164,7 +168,9 @@ class DQNAgent:
             next_value = q_next.max(dim=1).values
         else:
             q = self.online(states)
-            next_value = target_network_values(next_states, self.online, self.target, self.double_dqn)
+            next_value = target_network_values(
+                next_states, self.online, self.target, self.double_dqn
+            )
         target = bootstrap_targets(rewards, next_value, terminated, self.gamma)
         td_errors = q.gather(1, actions).squeeze(1) - target
         if batch.weights is None:

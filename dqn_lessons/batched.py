@@ -161,9 +161,7 @@ class _BatchedLearner:
     :class:`SliceAdam` and per-seed learning-step counts (for the target-network copies).
     """
 
-    def __init__(
-        self, agents: Sequence[DQNAgent], config: DQNConfig, per_seed_start: bool = False
-    ):
+    def __init__(self, agents: Sequence[DQNAgent], config: DQNConfig, per_seed_start: bool = False):
         self.online = BatchedQNetwork([a.online for a in agents])
         self.per_seed_start = bool(per_seed_start)
         if self.per_seed_start:
@@ -419,10 +417,13 @@ def _placeholder_batch(batch_size: int, state_dim: int) -> Batch:
     """Zeros in the shape of a batch, for a seed that does not learn yet (its slice is masked)."""
     zeros = np.zeros((batch_size, state_dim), dtype=np.float32)
     return Batch(
-        states=zeros, actions=np.zeros(batch_size, dtype=np.int64),
-        rewards=np.zeros(batch_size, dtype=np.float32), next_states=zeros,
+        states=zeros,
+        actions=np.zeros(batch_size, dtype=np.int64),
+        rewards=np.zeros(batch_size, dtype=np.float32),
+        next_states=zeros,
         terminated=np.zeros(batch_size, dtype=np.float32),
-        indices=np.zeros(batch_size, dtype=np.int64), weights=None,
+        indices=np.zeros(batch_size, dtype=np.int64),
+        weights=None,
     )
 
 

@@ -19,8 +19,14 @@ import math
 from dataclasses import dataclass, fields, replace
 
 __all__ = [
-    "DQNConfig", "PAPER_CONFIGS", "PAPER_TEXT_CONFIGS", "BEYOND_CONFIGS", "MEMORIES",
-    "WEIGHTINGS", "EXPLORATIONS", "EPSILON_RULES",
+    "DQNConfig",
+    "PAPER_CONFIGS",
+    "PAPER_TEXT_CONFIGS",
+    "BEYOND_CONFIGS",
+    "MEMORIES",
+    "WEIGHTINGS",
+    "EXPLORATIONS",
+    "EPSILON_RULES",
 ]
 
 MEMORIES = ("uniform", "quantile", "cluster", "prioritized")
@@ -265,8 +271,13 @@ PAPER_CONFIGS: dict[str, DQNConfig] = {
     # Modified ε-greedy as the paper's code ran it (its numbers come from the code): once
     # scoring has begun, ε × 1.1 per step past the scored episodes' average, toward 0.1.
     "modE": replace(
-        _CL1, name="modE", exploration="modified", epsilon_max=0.1, epsilon_rule="code",
-        epsilon_mode="geometric", epsilon_increment=0.1,
+        _CL1,
+        name="modE",
+        exploration="modified",
+        epsilon_max=0.1,
+        epsilon_rule="code",
+        epsilon_mode="geometric",
+        epsilon_increment=0.1,
     ),
     # Quantile sampling: 64 / 4 features = 16 rank bins per feature.
     "quant": replace(_CL1, name="quant", memory="quantile"),
@@ -286,8 +297,13 @@ PAPER_TEXT_CONFIGS: dict[str, DQNConfig] = {
     # completed episodes, capped at 0.1, back to the decaying base. The text gives no
     # increment; 0.001 per step is this course's choice.
     "modE_text": replace(
-        _CL1, name="modE_text", exploration="modified", epsilon_max=0.1, epsilon_rule="text",
-        epsilon_mode="linear", epsilon_increment=0.001,
+        _CL1,
+        name="modE_text",
+        exploration="modified",
+        epsilon_max=0.1,
+        epsilon_rule="text",
+        epsilon_mode="linear",
+        epsilon_increment=0.001,
     ),
 }
 """Where the paper's text and code differ and the code made the paper's numbers, the text's

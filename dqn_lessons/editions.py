@@ -262,9 +262,7 @@ def write_learner_edition(
         if echo is not None:
             state = "wrote" if changed else "unchanged"
             echo(f"{state} {target} ({edition.regions} solution region(s) cleared)")
-    stale = sorted(
-        p.name for p in out.glob("*.ipynb") if not (src / p.name).is_file()
-    )
+    stale = sorted(p.name for p in out.glob("*.ipynb") if not (src / p.name).is_file())
     if stale and echo is not None:
         echo(f"note: {out} holds notebooks that {src} does not: {', '.join(stale)} (delete them?)")
     return written

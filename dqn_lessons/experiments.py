@@ -252,7 +252,9 @@ def run_meta(command: str, out_dir: str | os.PathLike | None = None) -> dict:
     not count) and the command."""
     commit, clean = git_state(exclude=out_dir)
     return {
-        "package_version": __version__, "git_commit": commit, "git_clean": clean,
+        "package_version": __version__,
+        "git_commit": commit,
+        "git_clean": clean,
         "command": command,
     }
 
@@ -378,9 +380,7 @@ def resolve_configs(configs: Iterable[str | DQNConfig] | Mapping[str, DQNConfig]
         elif isinstance(item, str) and item in KNOWN_CONFIGS:
             resolved.append(KNOWN_CONFIGS[item])
         else:
-            raise ValueError(
-                f"configs: unknown config {item!r}; known: {', '.join(KNOWN_CONFIGS)}"
-            )
+            raise ValueError(f"configs: unknown config {item!r}; known: {', '.join(KNOWN_CONFIGS)}")
     names = [c.name for c in resolved]
     if len(set(names)) != len(names):
         raise ValueError(f"configs: names must be distinct, got {names}")
@@ -448,7 +448,11 @@ def run_grid(
     """
     configs = resolve_configs(configs)
     seeds = check_seeds(seeds)
-    if isinstance(seeds_per_task, bool) or not isinstance(seeds_per_task, int) or seeds_per_task < 1:
+    if (
+        isinstance(seeds_per_task, bool)
+        or not isinstance(seeds_per_task, int)
+        or seeds_per_task < 1
+    ):
         raise ValueError(f"seeds_per_task must be an int >= 1, got {seeds_per_task!r}")
     out_dir = Path(out_dir)
     prepare = quick_config if quick else protocol_config
@@ -463,8 +467,13 @@ def run_grid(
             tasks.append((prepare(config), missing[start : start + seeds_per_task]))
 
     total = len(configs) * len(seeds)
-    bar = tqdm(total=total, initial=total - sum(len(s) for _, s in tasks), desc="runs",
-               disable=not progress, unit="run")
+    bar = tqdm(
+        total=total,
+        initial=total - sum(len(s) for _, s in tasks),
+        desc="runs",
+        disable=not progress,
+        unit="run",
+    )
     own_executor = executor is None and bool(tasks)
     if own_executor:
         executor = default_executor(min(len(tasks), os.cpu_count() or 1))
@@ -516,16 +525,21 @@ def _verify_group(config: DQNConfig, seeds: Sequence[int]) -> list[dict]:
     from .batched import train_many
 
     return [
-        {"scores": r.scores.tolist(), "steps": int(r.steps),
-         "scoring_started": int(r.scoring_started)}
+        {
+            "scores": r.scores.tolist(),
+            "steps": int(r.steps),
+            "scoring_started": int(r.scoring_started),
+        }
         for r in train_many(config, seeds, progress=False)
     ]
 
 
 def _compare(run: Run, fresh: dict) -> Verification:
     stored, again = run.scores.tolist(), fresh["scores"]
-    if stored == again and run.steps == fresh["steps"] and (
-        run.scoring_started == fresh["scoring_started"]
+    if (
+        stored == again
+        and run.steps == fresh["steps"]
+        and (run.scoring_started == fresh["scoring_started"])
     ):
         detail = f"match: {len(stored)} episodes, {run.steps:,} steps"
         if run.scored.size:
@@ -577,8 +591,9 @@ def verify_runs(
             )
     else:
         configs = list(results)
-    if sample is not None and (isinstance(sample, bool) or not isinstance(sample, int)
-                               or sample < 1):
+    if sample is not None and (
+        isinstance(sample, bool) or not isinstance(sample, int) or sample < 1
+    ):
         raise ValueError(f"sample must be an int >= 1, got {sample!r}")
     groups = []
     for name in configs:
@@ -595,8 +610,9 @@ def verify_runs(
         outcomes = [_verify_group(cfg, [r.seed for r in runs]) for cfg, runs in groups]
         bar.update(len(groups))
     else:
-        futures = [executor.submit(_verify_group, cfg, [r.seed for r in runs])
-                   for cfg, runs in groups]
+        futures = [
+            executor.submit(_verify_group, cfg, [r.seed for r in runs]) for cfg, runs in groups
+        ]
         outcomes = []
         for future in futures:
             outcomes.append(future.result())

@@ -202,8 +202,13 @@ class _Storage:
         self.terminated = np.zeros(size, dtype=np.float32)
 
     def write(
-        self, slot: int, state: np.ndarray, action: int, reward: float,
-        next_state: np.ndarray, terminated: float,
+        self,
+        slot: int,
+        state: np.ndarray,
+        action: int,
+        reward: float,
+        next_state: np.ndarray,
+        terminated: float,
     ) -> None:
         self.states[slot] = state
         self.actions[slot] = action
@@ -1226,9 +1231,7 @@ class PrioritizedMemory:
                 f"indices must be a 1-D array of ints (storage slots), got {indices!r}"
             )
         if slots.size and (slots.min() < 0 or slots.max() >= self._size):
-            raise ValueError(
-                f"indices must be stored slots in [0, {self._size - 1}], got {slots}"
-            )
+            raise ValueError(f"indices must be stored slots in [0, {self._size - 1}], got {slots}")
         try:
             errors = np.asarray(td_errors, dtype=np.float64)
         except (TypeError, ValueError) as error:

@@ -177,8 +177,10 @@ def _train_shared(
     prioritized = config.memory == "prioritized"
     max_steps = config.max_steps if config.max_steps is not None else np.inf
     bar = tqdm(
-        total=n_agents * config.episodes, desc=f"{config.name} ({'shared' if shared else 'private'})",
-        disable=not progress, unit="episode",
+        total=n_agents * config.episodes,
+        desc=f"{config.name} ({'shared' if shared else 'private'})",
+        disable=not progress,
+        unit="episode",
     )
     while any(a.active(max_steps) for a in agents):
         for a in agents:  # one environment step per agent per round, in seed order
@@ -200,7 +202,9 @@ def _train_shared(
             a.steps_in_episode += 1
             # 4. sample this agent's own batch and learn
             if learning and a.steps % config.train_every == 0:
-                batch = a.memory.sample(config.batch_size, state=next_state if wants_state else None)
+                batch = a.memory.sample(
+                    config.batch_size, state=next_state if wants_state else None
+                )
                 a.loss_sum += a.agent.learn(batch)
                 a.loss_count += 1
                 if prioritized:

@@ -48,7 +48,11 @@ def check_seeds(seeds) -> list[int]:
     if not seeds:
         raise ValueError("seeds must be a non-empty sequence of ints >= 0")
     for seed in seeds:
-        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        if (
+            isinstance(seed, (bool, np.bool_))
+            or not isinstance(seed, (int, np.integer))
+            or seed < 0
+        ):
             raise ValueError(f"seeds must be ints >= 0, got {seed!r}")
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct, got {seeds}")

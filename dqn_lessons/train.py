@@ -34,7 +34,12 @@ from .memory import ClusterMemory, PrioritizedMemory, QuantileMemory, ReplayMemo
 from .seeding import as_generator, child_seed
 
 __all__ = [
-    "TrainResult", "Transitions", "EpisodeLog", "train", "build_memory", "build_exploration",
+    "TrainResult",
+    "Transitions",
+    "EpisodeLog",
+    "train",
+    "build_memory",
+    "build_exploration",
     "stack_transitions",
 ]
 
@@ -103,8 +108,12 @@ def build_memory(config: DQNConfig, state_dim: int, rng: np.random.Generator):
         return ReplayMemory(config.memory_size, state_dim, seed=rng)
     if config.memory == "prioritized":
         return PrioritizedMemory(
-            config.memory_size, state_dim, alpha=config.per_alpha, beta=config.per_beta,
-            beta_steps=config.per_beta_steps, seed=rng,
+            config.memory_size,
+            state_dim,
+            alpha=config.per_alpha,
+            beta=config.per_beta,
+            beta_steps=config.per_beta_steps,
+            seed=rng,
         )
     if config.memory == "quantile":
         return QuantileMemory(

@@ -33,9 +33,10 @@ def reference_loss(net, batch, gamma, target_net=None, double=False):
             next_value = target_net(s2).gather(1, best).squeeze(1)
         else:
             next_value = target_net(s2).max(1).values
-        y = torch.from_numpy(batch.rewards) + gamma * (
-            1 - torch.from_numpy(batch.terminated)
-        ) * next_value
+        y = (
+            torch.from_numpy(batch.rewards)
+            + gamma * (1 - torch.from_numpy(batch.terminated)) * next_value
+        )
     q = net(s).gather(1, torch.from_numpy(batch.actions).unsqueeze(1)).squeeze(1)
     return torch.mean((q - y) ** 2)
 
@@ -114,9 +115,10 @@ def test_importance_weights_weight_the_squared_errors():
     net = copy.deepcopy(agent.online)
     s, s2 = torch.from_numpy(batch.states), torch.from_numpy(batch.next_states)
     with torch.no_grad():
-        y = torch.from_numpy(batch.rewards) + 0.95 * (
-            1 - torch.from_numpy(batch.terminated)
-        ) * net(s2).max(1).values
+        y = (
+            torch.from_numpy(batch.rewards)
+            + 0.95 * (1 - torch.from_numpy(batch.terminated)) * net(s2).max(1).values
+        )
     q = net(s).gather(1, torch.from_numpy(batch.actions).unsqueeze(1)).squeeze(1)
     expected = torch.mean(torch.from_numpy(weights) * (q - y) ** 2)
     loss = agent.learn(batch._replace(weights=weights))

@@ -42,7 +42,8 @@ def test_batched_learning_steps_equal_separate_steps(config, per_seed_start):
     seeds = range(4)
     singles = [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in seeds]
     learner = _BatchedLearner(
-        [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in seeds], config,
+        [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in seeds],
+        config,
         per_seed_start=per_seed_start,
     )
     rng = np.random.default_rng(9)
@@ -63,8 +64,11 @@ def test_batched_learning_steps_equal_separate_steps(config, per_seed_start):
 def test_dropping_finished_seeds_changes_nothing_for_the_others(target_update, per_seed_start):
     config = DQNConfig(target_update=target_update)
     singles = [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(3)]
-    learner = _BatchedLearner([DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(3)],
-                              config, per_seed_start=per_seed_start)
+    learner = _BatchedLearner(
+        [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(3)],
+        config,
+        per_seed_start=per_seed_start,
+    )
     rng = np.random.default_rng(4)
     batches = [random_batch(rng) for _ in range(3)]
     for agent, b in zip(singles, batches, strict=True):
@@ -150,16 +154,19 @@ def test_batched_plain_dqn_learns():
 def test_batched_weighted_steps_equal_separate_weighted_steps():
     config = DQNConfig()
     singles = [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(2)]
-    learner = _BatchedLearner([DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(2)],
-                              config)
+    learner = _BatchedLearner(
+        [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(2)], config
+    )
     rng = np.random.default_rng(5)
-    batches = [random_batch(rng)._replace(weights=rng.random(64).astype(np.float32))
-               for _ in range(2)]
+    batches = [
+        random_batch(rng)._replace(weights=rng.random(64).astype(np.float32)) for _ in range(2)
+    ]
     expected = [agent.learn(b) for agent, b in zip(singles, batches, strict=True)]
     np.testing.assert_allclose(learner.learn(batches), expected, rtol=1e-5)
     for i, agent in enumerate(singles):
-        np.testing.assert_allclose(learner.last_td_errors[i], agent.last_td_errors, rtol=1e-4,
-                                   atol=1e-5)
+        np.testing.assert_allclose(
+            learner.last_td_errors[i], agent.last_td_errors, rtol=1e-4, atol=1e-5
+        )
 
 
 # -- a seed's numbers never depend on its companions (every memory kind, both ε rules) -------

@@ -39,8 +39,14 @@ def learn_step(online, optimizer, batch, gamma):
     return loss.item()
 
 
-def run_dqn(config, store_truncation_as_done=False, reset_seed=None, memory_seed=None,
-            late_start=False, count_unfinished=False):
+def run_dqn(
+    config,
+    store_truncation_as_done=False,
+    reset_seed=None,
+    memory_seed=None,
+    late_start=False,
+    count_unfinished=False,
+):
     """The notebook's loop; the keyword arguments switch on one typical mistake each."""
     rng = np.random.default_rng(config.seed)
     env = make_cartpole(config.max_episode_steps, config.final_reward)
@@ -307,8 +313,9 @@ def test_target_network_target_accepts_the_reference(capsys):
 
 
 def test_the_two_networks_of_the_check_disagree_on_some_next_actions():
-    batch = lesson03._batches(41)["a batch of 64 mixed transitions (terminal steps and "
-                                  "truncations included)"]
+    batch = lesson03._batches(41)[
+        "a batch of 64 mixed transitions (terminal steps and truncations included)"
+    ]
     online, target = lesson03._network(41), lesson03._network(42)
     with torch.no_grad():
         s2 = torch.from_numpy(batch.next_states)
@@ -332,8 +339,9 @@ def test_target_network_target_rejects_swapped_roles():
     assert "target network (double=False)" in message and "TARGET network values s′" in message
 
     def swapped_double(online, target, batch, gamma, double):
-        return target_network_target(online if not double else target,
-                                     target if not double else online, batch, gamma, double)
+        return target_network_target(
+            online if not double else target, target if not double else online, batch, gamma, double
+        )
 
     assert "roles are swapped" in _failure(lesson03.check_target_network_target, swapped_double)
 

@@ -12,9 +12,23 @@ from dqn_lessons.checks.lesson04 import check_code_rule, check_text_rule
 # ------------------------------------------------------------------------------------------
 
 
-def text_rule(episode_lengths, start, minimum, maximum, decay, increment, prior_scores=(),
-              *, compare=">", average_of="all", cap=True, reset=True, floor_at_base=True,
-              decay_first=False, average_before_any=False):
+def text_rule(
+    episode_lengths,
+    start,
+    minimum,
+    maximum,
+    decay,
+    increment,
+    prior_scores=(),
+    *,
+    compare=">",
+    average_of="all",
+    cap=True,
+    reset=True,
+    floor_at_base=True,
+    decay_first=False,
+    average_before_any=False,
+):
     """The reference (defaults) and its typical mistakes (switches)."""
     base = raised = start
     scores = list(prior_scores)
@@ -24,9 +38,15 @@ def text_rule(episode_lengths, start, minimum, maximum, decay, increment, prior_
             if decay_first:
                 base = max(minimum, base * (1 - decay))
             if scores:
-                average = {"all": sum(scores) / len(scores), "last": scores[-1],
-                           "sequence": (sum(scores[len(prior_scores):]) / (len(scores) - len(prior_scores))
-                                        if len(scores) > len(prior_scores) else sum(scores) / len(scores))}[average_of]
+                average = {
+                    "all": sum(scores) / len(scores),
+                    "last": scores[-1],
+                    "sequence": (
+                        sum(scores[len(prior_scores) :]) / (len(scores) - len(prior_scores))
+                        if len(scores) > len(prior_scores)
+                        else sum(scores) / len(scores)
+                    ),
+                }[average_of]
             else:
                 average = 0.0 if average_before_any else None
             above = average is not None and (t >= average if compare == ">=" else t > average)
@@ -49,8 +69,7 @@ def text_rule(episode_lengths, start, minimum, maximum, decay, increment, prior_
 
 
 @exercise("04.1", "the text rule")
-def text_rule_epsilons(episode_lengths, start, minimum, maximum, decay, increment,
-                       prior_scores=()):
+def text_rule_epsilons(episode_lengths, start, minimum, maximum, decay, increment, prior_scores=()):
     """The notebook's reference solution."""
     base = raised = start
     total, count = float(sum(prior_scores)), len(prior_scores)
@@ -90,18 +109,36 @@ def test_text_rule_unfinished_is_not_done():
 TEXT_MISTAKES = {
     ">= instead of >": (dict(compare=">="), "steps so far equal to the average", "not t >="),
     "an average of 0 before any episode finished": (
-        dict(average_before_any=True), "no episode finished yet", "no running average"),
+        dict(average_before_any=True),
+        "no episode finished yet",
+        "no running average",
+    ),
     "the last episode's score as the average": (
-        dict(average_of="last"), "over ALL completed episodes", "not the last one alone"),
+        dict(average_of="last"),
+        "over ALL completed episodes",
+        "not the last one alone",
+    ),
     "the average without the prior episodes": (
-        dict(average_of="sequence"), "over ALL completed episodes", "the prior ones"),
+        dict(average_of="sequence"),
+        "over ALL completed episodes",
+        "the prior ones",
+    ),
     "no cap at the maximum": (dict(cap=False), "stops at the maximum", "never goes above"),
     "no return to the base at the episode's end": (
-        dict(reset=False), "back to the base when the episode ends", "goes back to the base"),
+        dict(reset=False),
+        "back to the base when the episode ends",
+        "goes back to the base",
+    ),
     "ε below the base while raised": (
-        dict(floor_at_base=False), "base above the maximum", "never below the base"),
+        dict(floor_at_base=False),
+        "base above the maximum",
+        "never below the base",
+    ),
     "the base decayed before it is used": (
-        dict(decay_first=True), "the base decays", "THEN decay it"),
+        dict(decay_first=True),
+        "the base decays",
+        "THEN decay it",
+    ),
 }
 
 
@@ -111,8 +148,9 @@ def test_text_rule_rejects_typical_mistakes(name):
 
     @exercise("04.1", "the text rule")
     def wrong(episode_lengths, start, minimum, maximum, decay, increment, prior_scores=()):
-        return text_rule(episode_lengths, start, minimum, maximum, decay, increment,
-                         prior_scores, **switches)
+        return text_rule(
+            episode_lengths, start, minimum, maximum, decay, increment, prior_scores, **switches
+        )
 
     with pytest.raises(CheckFailed) as error:
         check_text_rule(wrong)
@@ -123,8 +161,9 @@ def test_text_rule_rejects_typical_mistakes(name):
 
 def test_text_rule_rejects_a_wrong_length():
     @exercise("04.1", "the text rule")
-    def one_per_episode(episode_lengths, start, minimum, maximum, decay, increment,
-                        prior_scores=()):
+    def one_per_episode(
+        episode_lengths, start, minimum, maximum, decay, increment, prior_scores=()
+    ):
         return [start] * len(episode_lengths)
 
     with pytest.raises(CheckFailed, match="one ε per step"):
@@ -136,10 +175,24 @@ def test_text_rule_rejects_a_wrong_length():
 # ------------------------------------------------------------------------------------------
 
 
-def code_rule(episode_lengths, start, minimum, maximum, decay, increment=0.1,
-              scoring_margin=0.01, prior_scores=(), *, score_gate=True, decide="start",
-              count_current=True, threshold="code", clip=False, reset_to="minimum",
-              average_of="scored"):
+def code_rule(
+    episode_lengths,
+    start,
+    minimum,
+    maximum,
+    decay,
+    increment=0.1,
+    scoring_margin=0.01,
+    prior_scores=(),
+    *,
+    score_gate=True,
+    decide="start",
+    count_current=True,
+    threshold="code",
+    clip=False,
+    reset_to="minimum",
+    average_of="scored",
+):
     """The reference (defaults) and its typical mistakes (switches)."""
     base = epsilon = start
     scored_total, scored = 0.0, 0
@@ -180,8 +233,16 @@ def code_rule(episode_lengths, start, minimum, maximum, decay, increment=0.1,
 
 
 @exercise("04.2", "the code rule")
-def code_rule_epsilons(episode_lengths, start, minimum, maximum, decay, increment=0.1,
-                       scoring_margin=0.01, prior_scores=()):
+def code_rule_epsilons(
+    episode_lengths,
+    start,
+    minimum,
+    maximum,
+    decay,
+    increment=0.1,
+    scoring_margin=0.01,
+    prior_scores=(),
+):
     """The notebook's reference solution."""
     base = epsilon = start
     total, scored = 0.0, 0  # steps and number of the completed scored episodes
@@ -219,8 +280,16 @@ def test_code_rule_switchable_reference_passes(capsys):
 
 def test_code_rule_unfinished_is_not_done():
     @exercise("04.2", "the code rule")
-    def unfinished(episode_lengths, start, minimum, maximum, decay, increment=0.1,
-                   scoring_margin=0.01, prior_scores=()):
+    def unfinished(
+        episode_lengths,
+        start,
+        minimum,
+        maximum,
+        decay,
+        increment=0.1,
+        scoring_margin=0.01,
+        prior_scores=(),
+    ):
         raise NotImplementedError()
 
     with pytest.raises(ExerciseNotDone, match="04.2"):
@@ -229,19 +298,36 @@ def test_code_rule_unfinished_is_not_done():
 
 CODE_MISTAKES = {
     "rising before scoring has begun": (
-        dict(score_gate=False, threshold="average", average_of="all"), "before scoring",
-        "no rise however long"),
+        dict(score_gate=False, threshold="average", average_of="all"),
+        "before scoring",
+        "no rise however long",
+    ),
     "scoring decided at every step": (
-        dict(decide="step"), "scoring begins at an episode's START", "once per episode"),
+        dict(decide="step"),
+        "scoring begins at an episode's START",
+        "once per episode",
+    ),
     "i = t (the current step not counted)": (
-        dict(count_current=False), "i > total / (e + 1)", "i = t + 1"),
+        dict(count_current=False),
+        "i > total / (e + 1)",
+        "i = t + 1",
+    ),
     "the plain average of the scored episodes": (
-        dict(threshold="average"), "i > total / (e + 1)", "strictly greater"),
+        dict(threshold="average"),
+        "i > total / (e + 1)",
+        "strictly greater",
+    ),
     "the average over all episodes": (
-        dict(average_of="all"), "only scored episodes count", "SCORED episodes only"),
+        dict(average_of="all"),
+        "only scored episodes count",
+        "SCORED episodes only",
+    ),
     "clipped at the maximum": (dict(clip=True), "may overshoot", "does not clip"),
     "back to the episode's starting base, not the minimum": (
-        dict(reset_to="base"), "go back to the minimum", "not back to the base"),
+        dict(reset_to="base"),
+        "go back to the minimum",
+        "not back to the base",
+    ),
 }
 
 
@@ -250,10 +336,27 @@ def test_code_rule_rejects_typical_mistakes(name):
     switches, case, hint = CODE_MISTAKES[name]
 
     @exercise("04.2", "the code rule")
-    def wrong(episode_lengths, start, minimum, maximum, decay, increment=0.1,
-              scoring_margin=0.01, prior_scores=()):
-        return code_rule(episode_lengths, start, minimum, maximum, decay, increment,
-                         scoring_margin, prior_scores, **switches)
+    def wrong(
+        episode_lengths,
+        start,
+        minimum,
+        maximum,
+        decay,
+        increment=0.1,
+        scoring_margin=0.01,
+        prior_scores=(),
+    ):
+        return code_rule(
+            episode_lengths,
+            start,
+            minimum,
+            maximum,
+            decay,
+            increment,
+            scoring_margin,
+            prior_scores,
+            **switches,
+        )
 
     with pytest.raises(CheckFailed) as error:
         check_code_rule(wrong)

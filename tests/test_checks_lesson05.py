@@ -159,10 +159,14 @@ WRONG_RANK_BIN = {
     ),
     "ranks returned, not slots": (variant(returns="ranks"), "n = 64", "RANKS"),
     "sorted descending": (
-        variant(order=lambda column: np.argsort(-column, kind="stable")), "n = 64", "SMALLEST",
+        variant(order=lambda column: np.argsort(-column, kind="stable")),
+        "n = 64",
+        "SMALLEST",
     ),
     "u read by column": (
-        variant(u_row=lambda u, f: u.T.reshape(u.shape)[f]), "n = 64", "u[f]",
+        variant(u_row=lambda u, f: u.T.reshape(u.shape)[f]),
+        "n = 64",
+        "u[f]",
     ),
     "a uniform rank, bins ignored": (
         variant(ranks=lambda j, u, n, b: np.floor(u * n).astype(int)),

@@ -26,8 +26,12 @@ def nearest_centre(x, centres):
     return int(np.argmin(distances))
 
 
-def make_cluster_stream(nearest=nearest_centre, size=lambda capacity, k: capacity // k,
-                        evict=lambda cluster: cluster.pop(0), open_first=True):
+def make_cluster_stream(
+    nearest=nearest_centre,
+    size=lambda capacity, k: capacity // k,
+    evict=lambda cluster: cluster.pop(0),
+    open_first=True,
+):
     """The reference 06.3, with the pieces a wrong answer changes made swappable."""
 
     @exercise("06.3", "online clustering with eviction")
@@ -72,8 +76,11 @@ def test_reference_solutions_pass(capsys):
 
 @pytest.mark.parametrize(
     "check",
-    [lesson06.check_transition_vector, lesson06.check_nearest_centre,
-     lesson06.check_cluster_stream],
+    [
+        lesson06.check_transition_vector,
+        lesson06.check_nearest_centre,
+        lesson06.check_cluster_stream,
+    ],
 )
 def test_unfinished_exercise_is_not_done(check):
     @exercise("06.x", "unfinished")
@@ -123,16 +130,18 @@ def test_vector_ignoring_distance_on_is_rejected():
     def always_transition(s, a, r, s_next, done, distance_on="transition"):
         return transition_vector(s, a, r, s_next, done)
 
-    _fails(lesson06.check_transition_vector, always_transition, "distance_on='state'",
-           "the state only")
+    _fails(
+        lesson06.check_transition_vector, always_transition, "distance_on='state'", "the state only"
+    )
 
 
 def test_vector_that_raises_is_reported():
     def scalars_concatenated(s, a, r, s_next, done, distance_on="transition"):
         return np.concatenate([s, a, r, s_next, done])  # a, r, done are scalars: ValueError
 
-    _fails(lesson06.check_transition_vector, scalars_concatenated, "your function raised",
-           "ValueError")
+    _fails(
+        lesson06.check_transition_vector, scalars_concatenated, "your function raised", "ValueError"
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -195,19 +204,32 @@ def test_reference_handles_every_case_quickly():
 
 
 def test_evicting_the_newest_is_rejected():
-    _fails(lesson06.check_cluster_stream, make_cluster_stream(evict=lambda c: c.pop()),
-           "toy stream", "drop the first one")
+    _fails(
+        lesson06.check_cluster_stream,
+        make_cluster_stream(evict=lambda c: c.pop()),
+        "toy stream",
+        "drop the first one",
+    )
 
 
 def test_no_eviction_is_rejected():
-    _fails(lesson06.check_cluster_stream, make_cluster_stream(size=lambda capacity, k: 10**9),
-           "toy stream", "must drop its oldest")
+    _fails(
+        lesson06.check_cluster_stream,
+        make_cluster_stream(size=lambda capacity, k: 10**9),
+        "toy stream",
+        "must drop its oldest",
+    )
 
 
 def test_rounded_cluster_size_is_rejected():
     wrong = make_cluster_stream(size=lambda capacity, k: round(capacity / k))
-    _fails(lesson06.check_cluster_stream, wrong, "capacity 8 and 3 clusters",
-           "capacity // n_clusters = 2", "not round")
+    _fails(
+        lesson06.check_cluster_stream,
+        wrong,
+        "capacity 8 and 3 clusters",
+        "capacity // n_clusters = 2",
+        "not round",
+    )
 
 
 def test_ties_to_the_last_cluster_are_rejected():
@@ -255,5 +277,9 @@ def test_missing_empty_clusters_are_rejected():
     def only_opened(vectors, n_clusters, capacity):
         return [c for c in cluster_stream(vectors, n_clusters, capacity) if c]
 
-    _fails(lesson06.check_cluster_stream, only_opened, "fewer transitions than clusters",
-           "also for clusters still empty")
+    _fails(
+        lesson06.check_cluster_stream,
+        only_opened,
+        "fewer transitions than clusters",
+        "also for clusters still empty",
+    )

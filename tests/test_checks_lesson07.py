@@ -85,8 +85,12 @@ def test_reference_solutions_pass(capsys):
 
 @pytest.mark.parametrize(
     "check",
-    [lesson07.check_normalised_weights, lesson07.check_reciprocal_weights,
-     lesson07.check_shares, lesson07.check_batch_shares],
+    [
+        lesson07.check_normalised_weights,
+        lesson07.check_reciprocal_weights,
+        lesson07.check_shares,
+        lesson07.check_batch_shares,
+    ],
 )
 def test_unfinished_exercise_is_not_done(check):
     @exercise("07.x", "unfinished")
@@ -114,8 +118,14 @@ def test_normalised_weights_not_summing_to_one_are_rejected():
     def not_normalised(d):
         return 1.0 - d / d.sum()
 
-    _fails(lesson07.check_normalised_weights, not_normalised, "the lesson's distances",
-           "sum to 3", "not 1", "k - 1")
+    _fails(
+        lesson07.check_normalised_weights,
+        not_normalised,
+        "the lesson's distances",
+        "sum to 3",
+        "not 1",
+        "k - 1",
+    )
 
 
 def test_normalised_weights_not_reversed_are_rejected():
@@ -159,16 +169,25 @@ def test_unnormalised_reciprocal_weights_are_rejected():
     def inverse_only(d):
         return 1.0 / d
 
-    _fails(lesson07.check_reciprocal_weights, inverse_only, "the lesson's distances",
-           "not 1", "sum(1/d)")
+    _fails(
+        lesson07.check_reciprocal_weights,
+        inverse_only,
+        "the lesson's distances",
+        "not 1",
+        "sum(1/d)",
+    )
 
 
 def test_the_papers_misprinted_denominator_is_rejected():
     def divided_by_sum_of_distances(d):
         return (1.0 / d) / d.sum()
 
-    _fails(lesson07.check_reciprocal_weights, divided_by_sum_of_distances,
-           "the lesson's distances", "not by sum(d)")
+    _fails(
+        lesson07.check_reciprocal_weights,
+        divided_by_sum_of_distances,
+        "the lesson's distances",
+        "not by sum(d)",
+    )
 
 
 def test_reciprocal_weights_nan_on_a_zero_distance_are_rejected():
@@ -176,8 +195,13 @@ def test_reciprocal_weights_nan_on_a_zero_distance_are_rejected():
         inverse = 1.0 / d
         return inverse / inverse.sum()  # inf / inf = NaN
 
-    _fails(lesson07.check_reciprocal_weights, naive, "a zero distance", "NaN or inf",
-           "takes ALL the weight")
+    _fails(
+        lesson07.check_reciprocal_weights,
+        naive,
+        "a zero distance",
+        "NaN or inf",
+        "takes ALL the weight",
+    )
 
 
 def test_reciprocal_weights_inf_on_a_zero_distance_are_rejected():
@@ -197,8 +221,9 @@ def test_one_zero_distance_taking_everything_is_rejected():
             return w
         return reciprocal(d)
 
-    _fails(lesson07.check_reciprocal_weights, first_zero_only, "two zero distances",
-           "shared equally")
+    _fails(
+        lesson07.check_reciprocal_weights, first_zero_only, "two zero distances", "shared equally"
+    )
 
 
 def test_reciprocal_weights_favouring_far_centres_are_rejected():
@@ -218,8 +243,14 @@ def test_floored_shares_are_rejected():
         w = np.asarray(weights, dtype=float)
         return np.floor(w / w.sum() * batch_size).astype(int)
 
-    _fails(lesson07.check_shares, floored, "3 equal weights", "sum to 63", "not B = 64",
-           "floored shares lose")
+    _fails(
+        lesson07.check_shares,
+        floored,
+        "3 equal weights",
+        "sum to 63",
+        "not B = 64",
+        "floored shares lose",
+    )
 
 
 def test_rounded_shares_are_rejected():
@@ -238,8 +269,7 @@ def test_rounded_shares_that_hand_out_too_many_are_rejected():
             counts[0] += batch_size - counts.sum()
         return counts
 
-    _fails(lesson07.check_shares, rounded_unless_short, "6 equal weights", "sum to 66",
-           "too many")
+    _fails(lesson07.check_shares, rounded_unless_short, "6 equal weights", "sum to 66", "too many")
 
 
 def test_ties_to_the_highest_index_are_rejected():
@@ -261,8 +291,7 @@ def test_left_over_to_the_largest_weight_is_rejected():
         counts[np.argmax(w)] += batch_size - counts.sum()
         return counts
 
-    _fails(lesson07.check_shares, to_largest_weight, "the largest remainder is not",
-           "FRACTIONAL")
+    _fails(lesson07.check_shares, to_largest_weight, "the largest remainder is not", "FRACTIONAL")
 
 
 def test_unnormalised_weights_are_rejected():
@@ -273,8 +302,13 @@ def test_unnormalised_weights_are_rejected():
         counts[np.argsort(-(raw - counts), kind="stable")[:left_over]] += 1
         return counts
 
-    _fails(lesson07.check_shares, not_normalised, "do not sum to 1", "sum to 50",
-           "normalise the weights first")
+    _fails(
+        lesson07.check_shares,
+        not_normalised,
+        "do not sum to 1",
+        "sum to 50",
+        "normalise the weights first",
+    )
 
 
 def test_float_shares_with_fractions_are_rejected():
@@ -314,5 +348,6 @@ def test_distances_over_centres_squared_are_rejected():
     def squared(d):
         return reciprocal(d**2)
 
-    _fails(lesson07.check_batch_shares, make_batch_shares(weights_of=squared),
-           "5 clusters, normalised")
+    _fails(
+        lesson07.check_batch_shares, make_batch_shares(weights_of=squared), "5 clusters, normalised"
+    )

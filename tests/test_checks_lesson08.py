@@ -88,8 +88,11 @@ def normal_interval(scores, confidence=0.95, n_resamples=10_000, seed=0):
     scores = np.asarray(scores, dtype=float)
     if scores.size < 2:
         raise ValueError("need two runs")
-    half = 1.96 * scores.std() / math.sqrt(scores.size) if confidence == 0.95 else (
-        1.645 * scores.std() / math.sqrt(scores.size))
+    half = (
+        1.96 * scores.std() / math.sqrt(scores.size)
+        if confidence == 0.95
+        else (1.645 * scores.std() / math.sqrt(scores.size))
+    )
     return scores.mean() - half, scores.mean() + half
 
 

@@ -9,15 +9,36 @@ from dqn_lessons.__main__ import main
 
 def test_help_for_every_command():
     for args in ([], ["reproduce"], ["verify"], ["report"], ["train"]):
-        out = subprocess.run([sys.executable, "-m", "dqn_lessons", *args, "--help"],
-                             capture_output=True, text=True, check=True)
+        out = subprocess.run(
+            [sys.executable, "-m", "dqn_lessons", *args, "--help"],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         assert "usage: python -m dqn_lessons" in out.stdout
 
 
 def test_reproduce_then_report(tmp_path, capsys):
     out = tmp_path / "results"
-    assert main(["reproduce", "--configs", "cl1,modE", "--seeds", "2", "--out", str(out),
-                 "--quick", "--workers", "1", "--no-progress", "--allow-dirty"]) == 0
+    assert (
+        main(
+            [
+                "reproduce",
+                "--configs",
+                "cl1,modE",
+                "--seeds",
+                "2",
+                "--out",
+                str(out),
+                "--quick",
+                "--workers",
+                "1",
+                "--no-progress",
+                "--allow-dirty",
+            ]
+        )
+        == 0
+    )
     files = sorted(p.name for p in out.rglob("*.json"))
     assert files == sorted(["seed-0000.json", "seed-0001.json"] * 2)
     assert "python -m dqn_lessons reproduce --configs cl1,modE" in (
@@ -26,13 +47,19 @@ def test_reproduce_then_report(tmp_path, capsys):
     assert main(["report", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "| cl1 | 2 |" in printed and "| modE | 2 |" in printed
-    for name in ("table.md", "fig5_average_scores.png", "fig6_running_average.png",
-                 "differences.png"):
+    for name in (
+        "table.md",
+        "fig5_average_scores.png",
+        "fig6_running_average.png",
+        "differences.png",
+    ):
         assert (out / name).exists(), name
 
 
 def test_train_one_run(tmp_path, capsys):
-    assert main(["train", "--config", "rec4", "--seed", "3", "--quick", "--out", str(tmp_path)]) == 0
+    assert (
+        main(["train", "--config", "rec4", "--seed", "3", "--quick", "--out", str(tmp_path)]) == 0
+    )
     assert "rec4 seed 3: score" in capsys.readouterr().out
     assert (tmp_path / "rec4" / "seed-0003.json").exists()
 
@@ -65,8 +92,22 @@ def test_report_of_a_missing_or_unreadable_folder(tmp_path, capsys):
 def test_train_command_equals_the_grids_run(tmp_path):
     from dqn_lessons.experiments import load_run
 
-    main(["reproduce", "--configs", "quant", "--seeds", "2", "--out", str(tmp_path / "grid"),
-          "--quick", "--workers", "1", "--no-progress", "--allow-dirty"])
+    main(
+        [
+            "reproduce",
+            "--configs",
+            "quant",
+            "--seeds",
+            "2",
+            "--out",
+            str(tmp_path / "grid"),
+            "--quick",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--allow-dirty",
+        ]
+    )
     main(["train", "--config", "quant", "--seed", "1", "--quick", "--out", str(tmp_path / "one")])
     grid_run = load_run(tmp_path / "grid" / "quant" / "seed-0001.json")
     single = load_run(tmp_path / "one" / "quant" / "seed-0001.json")
@@ -74,8 +115,23 @@ def test_train_command_equals_the_grids_run(tmp_path):
 
 
 def quick_grid(out, *extra):
-    return main(["reproduce", "--configs", "cl1,norm4", "--seeds", "2", "--out", str(out),
-                 "--quick", "--workers", "1", "--no-progress", "--allow-dirty", *extra])
+    return main(
+        [
+            "reproduce",
+            "--configs",
+            "cl1,norm4",
+            "--seeds",
+            "2",
+            "--out",
+            str(out),
+            "--quick",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--allow-dirty",
+            *extra,
+        ]
+    )
 
 
 def test_reproduce_says_what_is_present_and_force_reruns(tmp_path, capsys):
@@ -99,8 +155,19 @@ def test_reproduce_refuses_a_dirty_tree(tmp_path, capsys, monkeypatch):
     import dqn_lessons.experiments as experiments
 
     monkeypatch.setattr(experiments, "git_state", lambda exclude=None: ("0123456789abcdef", False))
-    argv = ["reproduce", "--configs", "cl1", "--seeds", "1", "--out", str(tmp_path), "--quick",
-            "--workers", "1", "--no-progress"]
+    argv = [
+        "reproduce",
+        "--configs",
+        "cl1",
+        "--seeds",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--quick",
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     assert main(argv) == 2
     assert "uncommitted changes" in capsys.readouterr().err
     assert not list(tmp_path.rglob("*.json"))

@@ -16,7 +16,10 @@ def test_cl1_is_table_1():
     assert (c.memory_size, c.batch_size, c.gamma, c.learning_rate) == (2000, 64, 0.95, 1e-3)
     assert (c.epsilon_start, c.epsilon_decay, c.epsilon_min) == (1.0, 0.001, 0.001)
     assert (c.learning_starts, c.train_every, c.max_episode_steps, c.final_reward) == (
-        1000, 1, 4000, 0.0,
+        1000,
+        1,
+        4000,
+        0.0,
     )
     assert c.hidden_sizes == (64, 64) and c.target_update == 0 and not c.double_dqn
     assert c.memory == "uniform" and c.exploration == "epsilon"
@@ -26,8 +29,12 @@ def test_variants_differ_only_where_table_1_says():
     cl1 = PAPER_CONFIGS["cl1"]
     expected = {
         # the paper's code's rule (its numbers came from the code); epsilon_max 0.1 is the default
-        "modE": {"exploration": "modified", "epsilon_rule": "code", "epsilon_mode": "geometric",
-                 "epsilon_increment": 0.1},
+        "modE": {
+            "exploration": "modified",
+            "epsilon_rule": "code",
+            "epsilon_mode": "geometric",
+            "epsilon_increment": 0.1,
+        },
         "quant": {"memory": "quantile"},
         "rec4": {"memory": "cluster", "n_clusters": 4, "weighting": "reciprocal"},
         "rec8": {"memory": "cluster", "n_clusters": 8, "weighting": "reciprocal"},
@@ -46,7 +53,11 @@ def test_variants_differ_only_where_table_1_says():
 
 def test_modE_text_is_the_texts_rule_with_our_increment():
     text = PAPER_TEXT_CONFIGS["modE_text"]
-    assert (text.exploration, text.epsilon_rule, text.epsilon_mode) == ("modified", "text", "linear")
+    assert (text.exploration, text.epsilon_rule, text.epsilon_mode) == (
+        "modified",
+        "text",
+        "linear",
+    )
     assert text.epsilon_increment == 0.001 and text.epsilon_max == 0.1
     assert dataclasses.replace(text, name="modE") != PAPER_CONFIGS["modE"]
 

@@ -45,17 +45,36 @@ REGENERATE = "python -m dqn_lessons exercises --out exercises"
 # exercises (the others are executed up to their first exercise's check only).
 # (Both are tabular: ≈ 40 s each on a heavily loaded 2-core machine; 07 trains five agents, ≈ 5 min.)
 RUN_THROUGH = ("01_bellman_value_iteration.ipynb", "02_q_learning.ipynb")
-CELL_TIMEOUT = 300  # as nbmake's; seconds per cell: quick-mode cells take seconds; a stalled kernel fails
+CELL_TIMEOUT = (
+    300  # as nbmake's; seconds per cell: quick-mode cells take seconds; a stalled kernel fails
+)
 
 
 def solution_metadata(grade_id):
-    return {"nbgrader": {"grade": False, "grade_id": grade_id, "locked": False,
-                         "schema_version": 3, "solution": True, "task": False}}
+    return {
+        "nbgrader": {
+            "grade": False,
+            "grade_id": grade_id,
+            "locked": False,
+            "schema_version": 3,
+            "solution": True,
+            "task": False,
+        }
+    }
 
 
 def check_metadata(grade_id):
-    return {"nbgrader": {"grade": True, "grade_id": grade_id, "locked": True, "points": 1,
-                         "schema_version": 3, "solution": False, "task": False}}
+    return {
+        "nbgrader": {
+            "grade": True,
+            "grade_id": grade_id,
+            "locked": True,
+            "points": 1,
+            "schema_version": 3,
+            "solution": False,
+            "task": False,
+        }
+    }
 
 
 EXERCISE_SOURCE = '''\
@@ -79,8 +98,11 @@ def double(x, limit):
 
 def fixture_notebook(*cells):
     nb = new_notebook(cells=list(cells))
-    nb.metadata["kernelspec"] = {"display_name": "Python 3", "language": "python",
-                                 "name": "python3"}
+    nb.metadata["kernelspec"] = {
+        "display_name": "Python 3",
+        "language": "python",
+        "name": "python3",
+    }
     return nb
 
 
@@ -118,11 +140,15 @@ def test_stub_is_nbgraders_and_takes_the_markers_indentation():
     )
     # a tab-indented marker keeps its tab; a marker mentioned inside a line is no marker
     assert clear_solutions("def f():\n\t### BEGIN SOLUTION\n\tpass\n\t### END SOLUTION") == (
-        "def f():\n\t# YOUR CODE HERE\n\traise NotImplementedError()", 1
+        "def f():\n\t# YOUR CODE HERE\n\traise NotImplementedError()",
+        1,
     )
     # nbgrader 0.9 takes any line containing BEGIN/END SOLUTION for a marker: an error here
-    for text in ("x = 1  # ### BEGIN SOLUTION is the marker", "Write it between `### BEGIN "
-                 "SOLUTION` and `### END SOLUTION`.", "    ## END SOLUTION"):
+    for text in (
+        "x = 1  # ### BEGIN SOLUTION is the marker",
+        "Write it between `### BEGIN SOLUTION` and `### END SOLUTION`.",
+        "    ## END SOLUTION",
+    ):
         with pytest.raises(EditionError, match="line 1: .* but is not the marker line"):
             clear_solutions(text, "markdown")
 
@@ -166,9 +192,13 @@ def test_two_regions_in_one_cell():
 def test_unbalanced_markers_name_notebook_cell_and_line(tmp_path, source, line, says):
     with pytest.raises(EditionError, match=f"line {line}: .*{re.escape(says)}"):
         clear_solutions(source)
-    path = save(fixture_notebook(new_markdown_cell("# intro"),
-                                 new_code_cell(source, metadata=solution_metadata("ex00_1"))),
-                tmp_path / "src")
+    path = save(
+        fixture_notebook(
+            new_markdown_cell("# intro"),
+            new_code_cell(source, metadata=solution_metadata("ex00_1")),
+        ),
+        tmp_path / "src",
+    )
     with pytest.raises(EditionError) as raised:
         write_learner_edition(tmp_path / "out", tmp_path / "src", echo=None)
     message = str(raised.value)
@@ -177,10 +207,15 @@ def test_unbalanced_markers_name_notebook_cell_and_line(tmp_path, source, line, 
 
 
 def test_a_region_in_a_cell_without_solution_metadata_is_an_error(tmp_path):
-    save(fixture_notebook(new_code_cell("import numpy"), new_code_cell(EXERCISE_SOURCE)),
-         tmp_path / "src")
-    with pytest.raises(EditionError, match=r"00_fixture.ipynb, cell 1 .*"
-                       r"without nbgrader solution metadata"):
+    save(
+        fixture_notebook(new_code_cell("import numpy"), new_code_cell(EXERCISE_SOURCE)),
+        tmp_path / "src",
+    )
+    with pytest.raises(
+        EditionError,
+        match=r"00_fixture.ipynb, cell 1 .*"
+        r"without nbgrader solution metadata",
+    ):
         write_learner_edition(tmp_path / "out", tmp_path / "src", echo=None)
 
 
@@ -191,8 +226,10 @@ def test_only_solution_regions_change(tmp_path):
     setup.execution_count = 3
     exercise_cell = new_code_cell(EXERCISE_SOURCE, metadata=solution_metadata("ex00_1"))
     check = new_code_cell("double(1, 3)", metadata=check_metadata("check00_1"))
-    answer = new_markdown_cell("### BEGIN SOLUTION\nthe answer\n### END SOLUTION\nafter",
-                               metadata=solution_metadata("ex00_2"))
+    answer = new_markdown_cell(
+        "### BEGIN SOLUTION\nthe answer\n### END SOLUTION\nafter",
+        metadata=solution_metadata("ex00_2"),
+    )
     whole = new_code_cell("secret = 42", metadata=solution_metadata("ex00_3"))
     nb = fixture_notebook(intro, setup, exercise_cell, check, answer, whole)
     nb.metadata["celltoolbar"] = "Create Assignment"
@@ -203,7 +240,10 @@ def test_only_solution_regions_change(tmp_path):
     assert (learner.regions, learner.solution_cells) == (2, 3)
     cells = learner.nb.cells
     assert [c.source for c in cells] == [
-        intro.source, setup.source, EXERCISE_CLEARED, check.source,
+        intro.source,
+        setup.source,
+        EXERCISE_CLEARED,
+        check.source,
         "YOUR ANSWER HERE\nafter",  # nbgrader's text stub for markdown
         CODE_STUB,  # a solution cell without region is replaced whole (nbgrader does so)
     ]
@@ -215,22 +255,30 @@ def test_only_solution_regions_change(tmp_path):
 
 
 def test_a_notebook_without_exercises_is_copied_byte_for_byte(tmp_path):
-    nb = fixture_notebook(new_markdown_cell("# Lesson\n\nText with $x$."),
-                          new_code_cell("%matplotlib inline\nimport os"))
+    nb = fixture_notebook(
+        new_markdown_cell("# Lesson\n\nText with $x$."),
+        new_code_cell("%matplotlib inline\nimport os"),
+    )
     path = save(nb, tmp_path / "src")
-    (target, regions, changed), = write_learner_edition(tmp_path / "out", tmp_path / "src",
-                                                          echo=None)
+    ((target, regions, changed),) = write_learner_edition(
+        tmp_path / "out", tmp_path / "src", echo=None
+    )
     assert (regions, changed) == (0, True)
     assert target.read_bytes() == path.read_bytes()
 
 
 def test_deterministic_atomic_and_quiet_when_unchanged(tmp_path, capsys):
-    save(fixture_notebook(new_code_cell(EXERCISE_SOURCE, metadata=solution_metadata("ex00_1"))),
-         tmp_path / "src", "01_a.ipynb")
+    save(
+        fixture_notebook(new_code_cell(EXERCISE_SOURCE, metadata=solution_metadata("ex00_1"))),
+        tmp_path / "src",
+        "01_a.ipynb",
+    )
     save(fixture_notebook(new_markdown_cell("# b")), tmp_path / "src", "02_b.ipynb")
     first = write_learner_edition(tmp_path / "out", tmp_path / "src")
-    assert [(p.name, n, c) for p, n, c in first] == [("01_a.ipynb", 1, True),
-                                                      ("02_b.ipynb", 0, True)]
+    assert [(p.name, n, c) for p, n, c in first] == [
+        ("01_a.ipynb", 1, True),
+        ("02_b.ipynb", 0, True),
+    ]
     out = capsys.readouterr().out
     assert "wrote" in out and "01_a.ipynb (1 solution region(s) cleared)" in out
     data = {p: p.read_bytes() for p, _, _ in first}
@@ -248,8 +296,9 @@ def test_deterministic_atomic_and_quiet_when_unchanged(tmp_path, capsys):
     }
     # an out-of-date file is replaced
     (tmp_path / "out" / "02_b.ipynb").write_text("{}")
-    assert [c for _, _, c in write_learner_edition(tmp_path / "out", tmp_path / "src",
-                                                   echo=None)] == [False, True]
+    assert [
+        c for _, _, c in write_learner_edition(tmp_path / "out", tmp_path / "src", echo=None)
+    ] == [False, True]
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["01_a.ipynb", "02_b.ipynb"]
 
 
@@ -261,7 +310,7 @@ def test_bad_folders(tmp_path):
         write_learner_edition(tmp_path / "out", tmp_path / "empty", echo=None)
     save(fixture_notebook(new_markdown_cell("# a")), tmp_path / "src")
     with pytest.raises(EditionError, match="is the teacher's edition itself"):
-        write_learner_edition(tmp_path / "src" / "." , tmp_path / "src", echo=None)
+        write_learner_edition(tmp_path / "src" / ".", tmp_path / "src", echo=None)
     (tmp_path / "src" / "99_broken.ipynb").write_text("not json")
     with pytest.raises(EditionError, match="99_broken.ipynb: not a readable notebook"):
         write_learner_edition(tmp_path / "out", tmp_path / "src", echo=None)
@@ -277,8 +326,10 @@ def test_a_stale_learner_notebook_is_reported(tmp_path, capsys):
 def test_command_line(tmp_path, capsys):
     from dqn_lessons.__main__ import main
 
-    save(fixture_notebook(new_code_cell(EXERCISE_SOURCE, metadata=solution_metadata("ex00_1"))),
-         tmp_path / "src")
+    save(
+        fixture_notebook(new_code_cell(EXERCISE_SOURCE, metadata=solution_metadata("ex00_1"))),
+        tmp_path / "src",
+    )
     assert main(["exercises", "--out", str(tmp_path / "out"), "--src", str(tmp_path / "src")]) == 0
     out = capsys.readouterr().out
     assert f"wrote {tmp_path / 'out' / '00_fixture.ipynb'}" in out
@@ -304,15 +355,19 @@ def assert_same_as_nbgrader(path: Path):
 
 
 def test_same_sources_as_nbgraders_clear_solutions_on_fixtures(tmp_path):
-    nested = "def f(x):\n    if x:\n        ### BEGIN SOLUTION\n        return 1\n" \
-             "        ### END SOLUTION\n    return 0\n"
+    nested = (
+        "def f(x):\n    if x:\n        ### BEGIN SOLUTION\n        return 1\n"
+        "        ### END SOLUTION\n    return 0\n"
+    )
     nb = fixture_notebook(
         new_markdown_cell("# intro"),
         new_code_cell(EXERCISE_SOURCE, metadata=solution_metadata("ex00_1")),
-        new_code_cell(nested + "\n\n" + nested.replace("f(", "g("),
-                      metadata=solution_metadata("ex00_2")),
-        new_markdown_cell("### BEGIN SOLUTION\nx\n### END SOLUTION",
-                          metadata=solution_metadata("ex00_3")),
+        new_code_cell(
+            nested + "\n\n" + nested.replace("f(", "g("), metadata=solution_metadata("ex00_2")
+        ),
+        new_markdown_cell(
+            "### BEGIN SOLUTION\nx\n### END SOLUTION", metadata=solution_metadata("ex00_3")
+        ),
         new_code_cell("whole = 1", metadata=solution_metadata("ex00_4")),
         new_code_cell("double(1, 2)", metadata=check_metadata("check00_1")),
     )
@@ -338,8 +393,10 @@ def fresh_edition(tmp_path_factory) -> Path:
 
 def test_committed_learner_edition_is_up_to_date(fresh_edition):
     if not EXERCISES.is_dir():
-        pytest.fail(f"LEARNER'S EDITION MISSING: exercises/ does not exist; generate it with "
-                    f"`{REGENERATE}` and commit it")
+        pytest.fail(
+            f"LEARNER'S EDITION MISSING: exercises/ does not exist; generate it with "
+            f"`{REGENERATE}` and commit it"
+        )
     fresh = {p.name: p.read_bytes() for p in sorted(fresh_edition.glob("*.ipynb"))}
     committed = {p.name: p.read_bytes() for p in sorted(EXERCISES.glob("*.ipynb"))}
     assert sorted(committed) == sorted(fresh), (
@@ -378,15 +435,17 @@ def exercises_of(cells) -> list[dict]:
         if not (solution or decorator or "### BEGIN SOLUTION" in cell.source):
             continue
         function = FUNCTION.search(cell.source)
-        found.append({
-            "index": index,
-            "cell": cell,
-            "number": f"{decorator[1]}.{decorator[2]}" if decorator else None,
-            "lesson": decorator[1] if decorator else None,
-            "k": int(decorator[2]) if decorator else None,
-            "title": decorator[3] if decorator else None,
-            "function": function[1] if function else None,
-        })
+        found.append(
+            {
+                "index": index,
+                "cell": cell,
+                "number": f"{decorator[1]}.{decorator[2]}" if decorator else None,
+                "lesson": decorator[1] if decorator else None,
+                "k": int(decorator[2]) if decorator else None,
+                "title": decorator[3] if decorator else None,
+                "function": function[1] if function else None,
+            }
+        )
     return found
 
 
@@ -409,16 +468,18 @@ def test_every_lesson_has_two_to_four_exercises_laid_out_as_the_spec_says(path):
         )
         assert ex["cell"].source.count("### BEGIN SOLUTION") >= 1, f"{where}: no solution region"
         assert ex["function"], f"{where}: the exercise cell defines no function"
-        assert ex["cell"].metadata.get("nbgrader") == solution_metadata(f"ex{lesson}_{k}")[
-            "nbgrader"], f"{where}: nbgrader metadata must be {solution_metadata(f'ex{lesson}_{k}')}"
+        assert (
+            ex["cell"].metadata.get("nbgrader") == solution_metadata(f"ex{lesson}_{k}")["nbgrader"]
+        ), f"{where}: nbgrader metadata must be {solution_metadata(f'ex{lesson}_{k}')}"
         assert ex["index"] + 1 < len(cells), f"{where}: no check cell after the exercise"
         check = cells[ex["index"] + 1]
         call = rf"checks\.lesson{lesson}\.check_\w+\(\s*{ex['function']}\b"
         assert check.cell_type == "code" and re.search(call, check.source), (
             f"{where}: the next cell must call checks.lesson{lesson}.check_…({ex['function']})"
         )
-        assert check.metadata.get("nbgrader") == check_metadata(f"check{lesson}_{k}")[
-            "nbgrader"], f"{where}+1: nbgrader metadata must be {check_metadata(f'check{lesson}_{k}')}"
+        assert check.metadata.get("nbgrader") == check_metadata(f"check{lesson}_{k}")["nbgrader"], (
+            f"{where}+1: nbgrader metadata must be {check_metadata(f'check{lesson}_{k}')}"
+        )
 
 
 @pytest.fixture(scope="module")
@@ -463,7 +524,11 @@ def execute(nb: nbformat.NotebookNode, kernel, allow_errors: bool) -> None:
     from nbclient.exceptions import CellExecutionError
 
     client = NotebookClient(
-        nb, km=kernel, timeout=CELL_TIMEOUT, startup_timeout=120, allow_errors=allow_errors,
+        nb,
+        km=kernel,
+        timeout=CELL_TIMEOUT,
+        startup_timeout=120,
+        allow_errors=allow_errors,
         resources={"metadata": {"path": str(NOTEBOOKS)}},
     )
     # nbclient's Output-widget mimic can leave it waiting on an idle kernel at an `interact`
@@ -487,8 +552,13 @@ def execute(nb: nbformat.NotebookNode, kernel, allow_errors: bool) -> None:
 
 
 def errors_in(nb) -> list[tuple[int, dict]]:
-    return [(i, o) for i, c in enumerate(nb.cells) if c.cell_type == "code"
-            for o in c.get("outputs", []) if o.output_type == "error"]
+    return [
+        (i, o)
+        for i, c in enumerate(nb.cells)
+        if c.cell_type == "code"
+        for o in c.get("outputs", [])
+        if o.output_type == "error"
+    ]
 
 
 def message(output) -> str:
@@ -554,6 +624,7 @@ def test_a_learner_notebook_run_through_meets_only_unfinished_exercises(
         earlier = [ex["number"] for ex in exercises if ex["index"] < index]
         assert named[1] in earlier, f"{name} cell {index} names a later exercise: {message(output)}"
     assert set(checks) <= {i for i, _ in errors}, f"{name}: a check passed on a cleared stub"
-    print(f"{name}: ran through in {seconds:.1f} s; {len(errors)} cells stopped by "
-          f"unfinished exercises")
-
+    print(
+        f"{name}: ran through in {seconds:.1f} s; {len(errors)} cells stopped by "
+        f"unfinished exercises"
+    )

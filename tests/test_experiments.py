@@ -25,8 +25,15 @@ from dqn_lessons.experiments import (
 def grid(tmp_path_factory):
     out = tmp_path_factory.mktemp("grid")
     with concurrent.futures.ThreadPoolExecutor(1) as executor:
-        paths = run_grid(["cl1", "norm8"], [0, 1], out, executor=executor, progress=False,
-                         quick=True, command="pytest fixture")
+        paths = run_grid(
+            ["cl1", "norm8"],
+            [0, 1],
+            out,
+            executor=executor,
+            progress=False,
+            quick=True,
+            command="pytest fixture",
+        )
     return out, paths
 
 
@@ -137,10 +144,17 @@ def load_run_with_no_scoring(tmp_path):
 
 def test_grid_runs_on_a_dask_cluster(tmp_path):
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
-        processes=True,
-    ) as cluster, distributed.Client(cluster) as client:
-        paths = run_grid(["quant"], [0], tmp_path, executor=client.get_executor(),
-                         progress=False, quick=True)
+    with (
+        distributed.LocalCluster(
+            n_workers=1,
+            threads_per_worker=1,
+            host="127.0.0.1",
+            dashboard_address=None,
+            processes=True,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        paths = run_grid(
+            ["quant"], [0], tmp_path, executor=client.get_executor(), progress=False, quick=True
+        )
     assert load_run(paths[0]).name == "quant"

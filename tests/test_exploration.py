@@ -128,8 +128,15 @@ def test_modified_epsilon_always_within_bounds(minimum, spread, increment, mode,
 
 
 def code_rule(**kwargs):
-    settings = dict(start=0.02, minimum=0.001, maximum=0.1, decay=0.5, increment=0.1,
-                    mode="geometric", rule="code")
+    settings = dict(
+        start=0.02,
+        minimum=0.001,
+        maximum=0.1,
+        decay=0.5,
+        increment=0.1,
+        mode="geometric",
+        rule="code",
+    )
     return ModifiedEpsilonGreedy(**{**settings, **kwargs})
 
 
@@ -186,14 +193,16 @@ def test_code_rule_may_overshoot_the_maximum_by_one_step():
     assert max(trace) > 0.02  # 0.0195 x 1.1
     over = [e for e in trace if e >= 0.02]
     assert len(set(over)) == 1  # it stops rising once at or above the maximum
-    text = ModifiedEpsilonGreedy(start=0.01, minimum=0.001, maximum=0.02, decay=0.0,
-                                 increment=0.1, mode="geometric")
+    text = ModifiedEpsilonGreedy(
+        start=0.01, minimum=0.001, maximum=0.02, decay=0.0, increment=0.1, mode="geometric"
+    )
     text.end_episode(1)
     assert max(text.step(t) for t in range(20)) == 0.02  # the text rule is capped
 
 
-@pytest.mark.parametrize("kwargs, name", [(dict(rule="paper"), "rule"),
-                                          (dict(scoring_margin=2.0), "scoring_margin")])
+@pytest.mark.parametrize(
+    "kwargs, name", [(dict(rule="paper"), "rule"), (dict(scoring_margin=2.0), "scoring_margin")]
+)
 def test_code_rule_bad_input(kwargs, name):
     with pytest.raises(ValueError, match=name):
         ModifiedEpsilonGreedy(**kwargs)

@@ -158,7 +158,10 @@ BAD_TRANSITIONS = [
 def test_bad_transition_raises_naming_the_argument(kind, name, change):
     memory = FACTORIES[kind](10, 0)
     transition = dict(
-        state=np.zeros(STATE_DIM), action=0, reward=0.0, next_state=np.zeros(STATE_DIM),
+        state=np.zeros(STATE_DIM),
+        action=0,
+        reward=0.0,
+        next_state=np.zeros(STATE_DIM),
         terminated=False,
     )
     transition.update(change)
@@ -420,8 +423,13 @@ def test_cluster_membership_and_centres_follow_the_paper(capacity, n_clusters, p
     memory = ClusterMemory(capacity, 2, n_clusters, distance_on=distance_on, seed=0)
     reference = ReferenceClusters(capacity, n_clusters, distance_on)
     for i, (x, y) in enumerate(points):
-        transition = (np.array([x, y], np.float32), i % 2, float(i), np.array([y, x], np.float32),
-                      float(i % 3 == 0))
+        transition = (
+            np.array([x, y], np.float32),
+            i % 2,
+            float(i),
+            np.array([y, x], np.float32),
+            float(i % 3 == 0),
+        )
         memory.add(*transition)
         reference.add(transition)
     m = memory.cluster_capacity
@@ -597,8 +605,12 @@ def test_largest_remainder_shares_sum_exactly_and_stay_within_one(weights, total
 
 @pytest.mark.parametrize(
     "weights, total, name",
-    [([0.0, 0.0], 4, "weights"), ([1.0, -1.0], 4, "weights"), ([1.0], -1, "total"),
-     ([1.0], 2.0, "total")],
+    [
+        ([0.0, 0.0], 4, "weights"),
+        ([1.0, -1.0], 4, "weights"),
+        ([1.0], -1, "total"),
+        ([1.0], 2.0, "total"),
+    ],
 )
 def test_largest_remainder_shares_bad_input(weights, total, name):
     with pytest.raises(ValueError, match=name):

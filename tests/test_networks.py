@@ -13,7 +13,12 @@ def make(seed=0, **kwargs):
 def test_shapes_and_layers():
     net = make(hidden_sizes=(64, 64, 64))
     linears = [m for m in net.modules() if isinstance(m, torch.nn.Linear)]
-    assert [(m.in_features, m.out_features) for m in linears] == [(4, 64), (64, 64), (64, 64), (64, 2)]
+    assert [(m.in_features, m.out_features) for m in linears] == [
+        (4, 64),
+        (64, 64),
+        (64, 64),
+        (64, 2),
+    ]
     assert net(torch.zeros(5, 4)).shape == (5, 2)
 
 

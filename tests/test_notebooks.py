@@ -87,9 +87,7 @@ def answered(item) -> bool:
 def test_every_try_this_item_has_an_answer(path):
     items = try_this_items(load(path)["cells"])
     assert items, f"{path.name}: the 'Try this' section has no list items"
-    missing = [
-        item["text"].splitlines()[0][:75] for item in items if not answered(item)
-    ]
+    missing = [item["text"].splitlines()[0][:75] for item in items if not answered(item)]
     assert not missing, (
         f"{path.name}: 'Try this' items without an answer (give each a "
         "`<details><summary>Answer</summary>…</details>` block, or a check cell):\n  "

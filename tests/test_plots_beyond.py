@@ -79,8 +79,10 @@ def test_plot_multiagent():
 
 
 def test_common_seeds_and_section_results(tmp_path):
-    runs = {"a": [SimpleNamespace(seed=s) for s in range(5)],
-            "b": [SimpleNamespace(seed=s) for s in (1, 3)]}
+    runs = {
+        "a": [SimpleNamespace(seed=s) for s in range(5)],
+        "b": [SimpleNamespace(seed=s) for s in (1, 3)],
+    }
     kept = common_seeds(runs, ["a", "b"])
     assert [r.seed for r in kept["a"]] == [1, 3]
     with pytest.raises(ValueError, match="names"):
@@ -94,8 +96,10 @@ def test_describe_difference_verdicts():
     from dqn_lessons.plots.beyond import describe_difference
     from dqn_lessons.stats import summarise
 
-    rows = summarise({"cl1": [230, 250, 240], "up": [300, 310, 305], "same": [228, 252, 241],
-                      "one": [250]}, n_resamples=500)
+    rows = summarise(
+        {"cl1": [230, 250, 240], "up": [300, 310, 305], "same": [228, 252, 241], "one": [250]},
+        n_resamples=500,
+    )
     by = {row.config: row for row in rows}
     assert "higher than cl1" in describe_difference(by["up"], 3)
     assert "cannot tell" in describe_difference(by["same"])

@@ -56,8 +56,11 @@ def _rollout(episodes: int = 150, limit: int = 60, seed: int = 0) -> Transitions
             state, done = next_state, term or trunc
     states, actions, rewards, next_states, terminated = zip(*rows, strict=True)
     return Transitions(
-        np.array(states, np.float32), np.array(actions, np.int64), np.array(rewards, np.float32),
-        np.array(next_states, np.float32), np.array(terminated, bool),
+        np.array(states, np.float32),
+        np.array(actions, np.int64),
+        np.array(rewards, np.float32),
+        np.array(next_states, np.float32),
+        np.array(terminated, bool),
     )
 
 
@@ -80,12 +83,14 @@ def test_transitions_from_run_returns_the_recorded_stream():
     from dqn_lessons.config import PAPER_CONFIGS
     from dqn_lessons.train import train
 
-    result = train(replace(PAPER_CONFIGS["cl1"], episodes=3), progress=False,
-                   record_transitions=True)
+    result = train(
+        replace(PAPER_CONFIGS["cl1"], episodes=3), progress=False, record_transitions=True
+    )
     stream = transitions_from_run(result)
     assert len(stream.actions) == result.steps
-    np.testing.assert_array_equal(stream.next_states[:-1][~stream.terminated[:-1]],
-                                  stream.states[1:][~stream.terminated[:-1]])
+    np.testing.assert_array_equal(
+        stream.next_states[:-1][~stream.terminated[:-1]], stream.states[1:][~stream.terminated[:-1]]
+    )
     assert stream.terminated.sum() == 3
 
 
@@ -117,8 +122,9 @@ def test_labels_match_the_nearest_centre_of_each_stored_state():
     """With distance on the state, and no eviction, each state joined the nearest centre."""
     rng = np.random.default_rng(1)
     points = rng.normal(size=(60, 2)).astype(np.float32)
-    stream = Transitions(points, np.zeros(60, np.int64), np.ones(60, np.float32), points,
-                         np.zeros(60, bool))
+    stream = Transitions(
+        points, np.zeros(60, np.int64), np.ones(60, np.float32), points, np.zeros(60, bool)
+    )
     memory = fill_cluster_memory(stream, 5, capacity=500, distance_on="state").memory
     centres = memory.centres
     stored = memory_states(memory)
@@ -172,8 +178,14 @@ def test_heat_map_point_matches_the_memory_weights(stream):
     for weighting in ("normalised", "reciprocal"):
         memory = fill_cluster_memory(stream, 4, capacity=400, weighting=weighting).memory
         state = stream.states[5]
-        heat = weight_heatmap(memory, weighting, state, features=(1, 3), grid=2,
-                              extent=(state[1], state[1] + 1, state[3], state[3] + 1))
+        heat = weight_heatmap(
+            memory,
+            weighting,
+            state,
+            features=(1, 3),
+            grid=2,
+            extent=(state[1], state[1] + 1, state[3], state[3] + 1),
+        )
         np.testing.assert_allclose(heat.weights[0, 0], memory.cluster_weights(state), atol=1e-6)
 
 
@@ -253,7 +265,10 @@ def test_plot_functions_return_labelled_figures(memory8, stream):
         (lambda s, m: cluster_view(2, s, distance_on="action"), "distance_on"),
         (lambda s, m: cluster_view(2, "not a stream"), "transitions"),
         (lambda s, m: weighting_view(2, "softmax", s), "weighting"),
-        (lambda s, m: weighting_view(2, "reciprocal", s, current_state=[0.0, 1.0]), "current_state"),
+        (
+            lambda s, m: weighting_view(2, "reciprocal", s, current_state=[0.0, 1.0]),
+            "current_state",
+        ),
         (lambda s, m: batch_composition(m, 0, s.states[0]), "batch_size"),
         (lambda s, m: batch_composition(m, 64, None, "normalised"), "state"),
         (lambda s, m: batch_composition(m, 64, s.states[0], rounding="up"), "rounding"),

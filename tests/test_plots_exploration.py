@@ -124,8 +124,9 @@ def test_plot_marks_the_crossings():
 
 def test_code_rule_trace_equals_calling_the_class_by_hand():
     lengths = [30, 50, 20, 60]
-    kwargs = dict(start=0.02, minimum=0.001, maximum=0.1, decay=0.01, increment=0.1,
-                  mode="geometric")
+    kwargs = dict(
+        start=0.02, minimum=0.001, maximum=0.1, decay=0.01, increment=0.1, mode="geometric"
+    )
     trace = epsilon_schedule(lengths, rule="code", prior_scores=[10, 12], **kwargs)
     schedule = ModifiedEpsilonGreedy(rule="code", **kwargs)
     for score in (10, 12):
@@ -140,10 +141,18 @@ def test_code_rule_trace_equals_calling_the_class_by_hand():
 def test_code_rule_crossings_are_the_first_rising_steps():
     # Base 0.005 <= 0.001 + 0.01: scored from the first episode on, and never decaying.
     lengths = [10, 30, 4, 40]
-    trace = epsilon_schedule(lengths, start=0.005, minimum=0.001, maximum=0.5, decay=0.0,
-                             increment=0.1, mode="geometric", rule="code")
+    trace = epsilon_schedule(
+        lengths,
+        start=0.005,
+        minimum=0.001,
+        maximum=0.5,
+        decay=0.0,
+        increment=0.1,
+        mode="geometric",
+        rule="code",
+    )
     for e, start in enumerate(trace.episode_starts.tolist()):
-        eps = trace.epsilons[start:start + lengths[e]]
+        eps = trace.epsilons[start : start + lengths[e]]
         previous = np.concatenate([[0.005 if e == 0 else 0.001], eps[:-1]])
         rising = np.flatnonzero(eps > previous + 1e-15)
         expected = start + rising[0] if rising.size else -1

@@ -53,13 +53,16 @@ def test_collapsed_intervals_are_explained(tmp_path):
 
     def run(name, seed, score):
         scores = np.full(5, score, dtype=np.int64)
-        return Run(name, seed, DQNConfig(name=name), scores, np.zeros(5), np.zeros(5), 5, 1.0,
-                   0, 0, True)
+        return Run(
+            name, seed, DQNConfig(name=name), scores, np.zeros(5), np.zeros(5), 5, 1.0, 0, 0, True
+        )
 
-    results = Results({
-        "cl1": [run("cl1", s, 200 + s) for s in range(3)],
-        "better": [run("better", s, 300 + s) for s in range(3)],
-    })
+    results = Results(
+        {
+            "cl1": [run("cl1", s, 200 + s) for s in range(3)],
+            "better": [run("better", s, 300 + s) for s in range(3)],
+        }
+    )
     table = write_report(results, tmp_path)
     assert f"1.00 [1.00, 1.00] {COLLAPSED}" in table
     assert "collapsed to a point" in table and "not certainty" in table

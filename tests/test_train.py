@@ -95,7 +95,10 @@ def test_random_policy_baseline_is_low():
 def test_scored_episodes_begin_once_epsilon_is_low():
     # ε falls as 0.99^t per learning step: below 0.5 after 69 learning steps
     config = replace(
-        PAPER_CONFIGS["cl1"], episodes=3, learning_starts=64, epsilon_decay=0.01,
+        PAPER_CONFIGS["cl1"],
+        episodes=3,
+        learning_starts=64,
+        epsilon_decay=0.01,
         score_below_epsilon=0.5,
     )
     result = train(config, progress=False)
@@ -104,7 +107,9 @@ def test_scored_episodes_begin_once_epsilon_is_low():
     # scored episodes began at or below the threshold, and ε only falls within them
     assert (result.epsilons[result.scoring_started :] <= 0.5).all()
     # the episode before the first scored one began above it: its first ε was > 0.5
-    before = result.scores[: result.scoring_started].sum() - result.scores[result.scoring_started - 1]
+    before = (
+        result.scores[: result.scoring_started].sum() - result.scores[result.scoring_started - 1]
+    )
     learning_steps_before = max(0, before - 64)
     assert 0.99**learning_steps_before > 0.5
 

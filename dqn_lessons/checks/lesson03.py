@@ -133,8 +133,9 @@ def _batches(seed: int) -> dict[str, Batch]:
         "a terminal step (pole fell: r = 0, terminated = 1) among 3 ordinary ones": _take(
             pool, np.r_[rng.choice(ordinary, 3, replace=False), terminal[:1]]
         ),
-        "a time-limit truncation (r = 1, terminated = 0: it must bootstrap) among 3 ordinary ones":
-            _take(pool, np.r_[rng.choice(ordinary, 3, replace=False), truncation[:1]]),
+        "a time-limit truncation (r = 1, terminated = 0: it must bootstrap) among 3 ordinary ones": _take(
+            pool, np.r_[rng.choice(ordinary, 3, replace=False), truncation[:1]]
+        ),
         "a batch of 64 mixed transitions (terminal steps and truncations included)": _take(
             pool, np.r_[terminal[:4], truncation[:4], rng.choice(ordinary, 56, replace=False)]
         ),
@@ -155,8 +156,11 @@ def _as_vector(check: Checker, label: str, value, size: int) -> np.ndarray:
     """The learner's target as a (size,) float64 array, failing clearly on a wrong type/shape."""
     if isinstance(value, torch.Tensor):
         if value.requires_grad:
-            check.fail(label, "the target you returned carries a gradient (requires_grad=True)",
-                       _NO_GRAD_HINT)
+            check.fail(
+                label,
+                "the target you returned carries a gradient (requires_grad=True)",
+                _NO_GRAD_HINT,
+            )
         value = value.detach().numpy()
     array = np.asarray(value, dtype=np.float64)
     if array.shape != (size,):
@@ -216,7 +220,9 @@ def check_dqn_target(dqn_target) -> None:
                 got,
                 {
                     _TERMINATED_HINT: (rewards + gamma * next_max).numpy(),
-                    _NEXT_STATE_HINT: bootstrap_targets(rewards, state_max, terminated, gamma).numpy(),
+                    _NEXT_STATE_HINT: bootstrap_targets(
+                        rewards, state_max, terminated, gamma
+                    ).numpy(),
                     "use the γ passed in (`gamma`), not a fixed 0.95": bootstrap_targets(
                         rewards, next_max, terminated, GAMMA
                     ).numpy(),
@@ -243,8 +249,9 @@ def _mistaken_losses(online, batch: Batch, gamma: float) -> dict[str, float]:
         return {
             _TERMINATED_HINT: float(torch.mean((q_sa - (rewards + gamma * next_max)) ** 2)),
             _NEXT_STATE_HINT: float(
-                torch.mean((q_sa - bootstrap_targets(rewards, q_s.max(1).values, terminated, gamma))
-                           ** 2)
+                torch.mean(
+                    (q_sa - bootstrap_targets(rewards, q_s.max(1).values, terminated, gamma)) ** 2
+                )
             ),
             "the loss is over Q(s, a) of the action TAKEN, "
             "`q.gather(1, actions.unsqueeze(1)).squeeze(1)`, not max_a Q(s, a)": float(
@@ -291,14 +298,23 @@ def check_learn_step(learn_step) -> None:
         got = call(check, label, learn_step, learner.online, learner.optimizer, batch, config.gamma)
         if isinstance(got, torch.Tensor):
             if got.numel() != 1:
-                check.fail(label, f"expected the loss as one number, got a tensor of shape "
-                           f"{tuple(got.shape)}", "return `loss.item()` (the mean over the batch)")
+                check.fail(
+                    label,
+                    f"expected the loss as one number, got a tensor of shape {tuple(got.shape)}",
+                    "return `loss.item()` (the mean over the batch)",
+                )
             got = got.item()
         if not isinstance(got, (float, int, np.floating)):
-            check.fail(label, f"expected the loss as a float, got {type(got).__name__}",
-                       "return `loss.item()` after the optimiser step")
-        hint = _diagnose(np.asarray([got]), {h: np.asarray([v]) for h, v in mistakes.items()},
-                         "loss = mean over the batch of (Q(s, a) − y)², y from exercise 03.1")
+            check.fail(
+                label,
+                f"expected the loss as a float, got {type(got).__name__}",
+                "return `loss.item()` after the optimiser step",
+            )
+        hint = _diagnose(
+            np.asarray([got]),
+            {h: np.asarray([v]) for h, v in mistakes.items()},
+            "loss = mean over the batch of (Q(s, a) − y)², y from exercise 03.1",
+        )
         check.case(f"{label} — the loss", float(got), expected_loss, hint=hint)
         gap = _max_weight_gap(learner.online, reference.online)
         if step == 1:
@@ -374,13 +390,19 @@ def check_training_loop(run_dqn, config=None) -> None:
         got = call(check, label, run_dqn, config)
     expected = train(config, progress=False)
     if not (isinstance(got, tuple) and len(got) == 2):
-        check.fail(label, f"expected (scores, memory), got {type(got).__name__}",
-                   "end the function with `return np.array(scores), memory`")
+        check.fail(
+            label,
+            f"expected (scores, memory), got {type(got).__name__}",
+            "end the function with `return np.array(scores), memory`",
+        )
     scores, memory = got
     mine, theirs = _stored(memory), _stored(expected.memory)
     if mine is None:
-        check.fail(label, f"the memory you returned is a {type(memory).__name__}",
-                   "use the package's ReplayMemory(config.memory_size, 4, seed=rng)")
+        check.fail(
+            label,
+            f"the memory you returned is a {type(memory).__name__}",
+            "use the package's ReplayMemory(config.memory_size, 4, seed=rng)",
+        )
     n = min(len(mine["states"]), len(theirs["states"]))
     for t in range(n):
         differs = [key for key in theirs if not np.array_equal(mine[key][t], theirs[key][t])]
@@ -394,25 +416,34 @@ def check_training_loop(run_dqn, config=None) -> None:
                 "the time limit (truncated = True, terminated = False)",
                 "store `terminated`, not `terminated or truncated`: a truncation must bootstrap",
             )
-        hint = (
-            "the very first transition differs: " + _ORDER_HINT if t == 0 else _ORDER_HINT
-        )
+        hint = "the very first transition differs: " + _ORDER_HINT if t == 0 else _ORDER_HINT
         if config.learning_starts <= t <= config.learning_starts + 1:
-            hint = ("the first learning step differs: learning begins when the memory holds "
-                    f"config.learning_starts transitions, tested before storing; {_ORDER_HINT}")
+            hint = (
+                "the first learning step differs: learning begins when the memory holds "
+                f"config.learning_starts transitions, tested before storing; {_ORDER_HINT}"
+            )
         check.fail(where, f"differs from train's in {', '.join(differs)}", hint)
-    check.ok(f"{label}: all {len(theirs['states'])} stored transitions equal train's",
-             len(mine["states"]) == len(theirs["states"]),
-             f"your memory holds {len(mine['states'])} transitions, train's "
-             f"{len(theirs['states'])}",
-             "take exactly config.max_steps environment steps, storing every transition once")
+    check.ok(
+        f"{label}: all {len(theirs['states'])} stored transitions equal train's",
+        len(mine["states"]) == len(theirs["states"]),
+        f"your memory holds {len(mine['states'])} transitions, train's {len(theirs['states'])}",
+        "take exactly config.max_steps environment steps, storing every transition once",
+    )
     scores = np.asarray(scores)
     hint = "append the score (the episode's length) once per finished episode"
     if len(scores) == len(expected.scores) + 1:
-        hint = ("an episode cut short by config.max_steps is not a finished episode: do not "
-                "append its score")
-    check.case(f"{label}: the scores", scores.astype(np.float64),
-               expected.scores.astype(np.float64), hint=hint, atol=0, rtol=0)
+        hint = (
+            "an episode cut short by config.max_steps is not a finished episode: do not "
+            "append its score"
+        )
+    check.case(
+        f"{label}: the scores",
+        scores.astype(np.float64),
+        expected.scores.astype(np.float64),
+        hint=hint,
+        atol=0,
+        rtol=0,
+    )
     check.done()
 
 
@@ -471,16 +502,24 @@ def check_target_network_target(target_network_target) -> None:
                 _NEXT_STATE_HINT: y["target max over s"],
             }
             if double:
-                variants["with double=True the ONLINE network picks a′ = argmax Q_θ(s′, ·) and "
-                         "the TARGET network values it; you took the target network's own max "
-                         "(that is double=False)"] = y["target max"]
-                variants["the roles are swapped: the online network (θ) picks a′, the target "
-                         "network (θ⁻) values it, Q_θ⁻(s′, a′)"] = y["reversed double"]
+                variants[
+                    "with double=True the ONLINE network picks a′ = argmax Q_θ(s′, ·) and "
+                    "the TARGET network values it; you took the target network's own max "
+                    "(that is double=False)"
+                ] = y["target max"]
+                variants[
+                    "the roles are swapped: the online network (θ) picks a′, the target "
+                    "network (θ⁻) values it, Q_θ⁻(s′, a′)"
+                ] = y["reversed double"]
             else:
-                variants["with double=False the TARGET network values s′: max over "
-                         "target(next_states), not online(next_states)"] = y["online max"]
-                variants["with double=False it is the plain target-network target, max_a′ "
-                         "Q_θ⁻(s′, a′); you computed the Double DQN target"] = y["double"]
+                variants[
+                    "with double=False the TARGET network values s′: max over "
+                    "target(next_states), not online(next_states)"
+                ] = y["online max"]
+                variants[
+                    "with double=False it is the plain target-network target, max_a′ "
+                    "Q_θ⁻(s′, a′); you computed the Double DQN target"
+                ] = y["double"]
             hint = _diagnose(got, variants, "see the two formulas above the exercise")
             check.case(label, got, expected.astype(np.float64), hint=hint, atol=1e-5, rtol=1e-5)
     check.done()

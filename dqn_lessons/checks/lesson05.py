@@ -43,10 +43,16 @@ def _equal_width_cases() -> list[tuple[str, np.ndarray, int]]:
         ("values on the inner edges: [0, 1, 2, 3, 4], 4 bins", np.arange(5.0), 4),
         ("the minimum repeated: [0, 0, 0, 5, 10], 2 bins", np.array([0.0, 0, 0, 5, 10]), 2),
         ("500 normal values, 16 bins", rng.normal(size=500), 16),
-        ("one far outlier: 99 values in [0, 1) and 50.0, 8 bins",
-         np.append(rng.random(99), 50.0), 8),
-        ("a tie-heavy feature (80 % zeros, long tails), 16 bins",
-         tie_heavy_sample(400, 0.8, seed=2), 16),
+        (
+            "one far outlier: 99 values in [0, 1) and 50.0, 8 bins",
+            np.append(rng.random(99), 50.0),
+            8,
+        ),
+        (
+            "a tie-heavy feature (80 % zeros, long tails), 16 bins",
+            tie_heavy_sample(400, 0.8, seed=2),
+            16,
+        ),
         ("two values only: 99 × -1 and one 1, 8 bins", np.append(np.full(99, -1.0), 1.0), 8),
         ("one bin: 30 normal values, n_bins = 1", rng.normal(size=30), 1),
     ]
@@ -75,8 +81,10 @@ def check_equal_width_counts(equal_width_counts) -> None:
         if got_array.shape != expected.shape:
             check.fail(label, f"expected {n_bins} counts, got shape {got_array.shape}", _LENGTH)
         if got_array.sum() != values.size:
-            hint = _MINIMUM if got_array.sum() < values.size else (
-                "the counts add up to more than there are values: is a value counted twice?"
+            hint = (
+                _MINIMUM
+                if got_array.sum() < values.size
+                else ("the counts add up to more than there are values: is a value counted twice?")
             )
             check.fail(
                 label,
@@ -106,7 +114,9 @@ def check_equal_width_counts(equal_width_counts) -> None:
         got_array = np.full(1, np.nan)
     check.ok(
         label,
-        got_array.shape == (4,) and np.isfinite(got_array).all() and got_array.sum() == 20
+        got_array.shape == (4,)
+        and np.isfinite(got_array).all()
+        and got_array.sum() == 20
         and np.count_nonzero(got_array) == 1,
         f"expected all 20 values in one of the 4 bins (3 empty), got {got_array.tolist()}",
         hint,
@@ -164,29 +174,62 @@ def _rank_bin_cases() -> list[tuple[str, np.ndarray, int, np.ndarray]]:
 
     cases = []
     s = states_of(rng.normal(size=(64, 4)))
-    cases.append(("n = 64 distinct states, d = 4, batch 16 (B_f = 4: n divisible by B_f)",
-                  s, 16, uniforms(4, 4)))
+    cases.append(
+        (
+            "n = 64 distinct states, d = 4, batch 16 (B_f = 4: n divisible by B_f)",
+            s,
+            16,
+            uniforms(4, 4),
+        )
+    )
     s = states_of(rng.normal(size=(10, 2)))
-    cases.append(("n = 10, d = 2, batch 8 (B_f = 4: n / B_f = 2.5, not an integer)",
-                  s, 8, uniforms(2, 4)))
+    cases.append(
+        ("n = 10, d = 2, batch 8 (B_f = 4: n / B_f = 2.5, not an integer)", s, 8, uniforms(2, 4))
+    )
     s = states_of(rng.normal(size=(10, 2)))
-    cases.append(("n = 10, d = 2, batch 8, every u = 0.999999 (the top of each bin)",
-                  s, 8, np.full((2, 4), 0.999999)))
+    cases.append(
+        (
+            "n = 10, d = 2, batch 8, every u = 0.999999 (the top of each bin)",
+            s,
+            8,
+            np.full((2, 4), 0.999999),
+        )
+    )
     s = states_of(rng.normal(size=(10, 2)))
-    cases.append(("n = 10, d = 2, batch 8, every u = 0 (the bottom of each bin)",
-                  s, 8, np.zeros((2, 4))))
+    cases.append(
+        ("n = 10, d = 2, batch 8, every u = 0 (the bottom of each bin)", s, 8, np.zeros((2, 4)))
+    )
     s = states_of(rng.normal(size=(16, 4)))
-    cases.append(("n = B_f = 16, d = 4, batch 64 (one rank per bin: the whole memory, sorted)",
-                  s, 64, uniforms(4, 16)))
+    cases.append(
+        (
+            "n = B_f = 16, d = 4, batch 64 (one rank per bin: the whole memory, sorted)",
+            s,
+            64,
+            uniforms(4, 16),
+        )
+    )
     s = states_of(np.stack([tie_heavy_sample(200, 0.8, seed=4), np.full(200, 0.5)], axis=1))
-    cases.append(("ties: n = 200, feature 0 is 80 % zeros, feature 1 constant, batch 32",
-                  s, 32, uniforms(2, 16)))
+    cases.append(
+        (
+            "ties: n = 200, feature 0 is 80 % zeros, feature 1 constant, batch 32",
+            s,
+            32,
+            uniforms(2, 16),
+        )
+    )
     s = states_of(rng.normal(size=(5, 1)))
-    cases.append(("fewer stored than bins: n = 5, d = 1, batch 16 (ranks repeat)",
-                  s, 16, uniforms(1, 16)))
+    cases.append(
+        ("fewer stored than bins: n = 5, d = 1, batch 16 (ranks repeat)", s, 16, uniforms(1, 16))
+    )
     s = states_of(rng.standard_t(df=1.5, size=(2000, 4)) * 0.05)
-    cases.append(("n = 2000 CartPole-like states, d = 4, batch 64 (the paper's 16 bins)",
-                  s, 64, uniforms(4, 16)))
+    cases.append(
+        (
+            "n = 2000 CartPole-like states, d = 4, batch 64 (the paper's 16 bins)",
+            s,
+            64,
+            uniforms(4, 16),
+        )
+    )
     return cases
 
 

@@ -49,23 +49,32 @@ def _vectors(stream: tuple, distance_on: str) -> np.ndarray:
     states, actions, rewards, next_states, terminated = stream
     if distance_on == "state":
         return states.astype(np.float64)
-    return np.column_stack([
-        states.astype(np.float64), actions, rewards, next_states.astype(np.float64), terminated,
-    ]).astype(np.float64)
+    return np.column_stack(
+        [
+            states.astype(np.float64),
+            actions,
+            rewards,
+            next_states.astype(np.float64),
+            terminated,
+        ]
+    ).astype(np.float64)
 
 
 def _package_memory(stream: tuple, n_clusters: int, capacity: int, distance_on: str):
     states, actions, rewards, next_states, terminated = stream
     memory = ClusterMemory(capacity, states.shape[1], n_clusters, distance_on=distance_on, seed=0)
     for i in range(len(actions)):
-        memory.add(states[i], int(actions[i]), float(rewards[i]), next_states[i],
-                   bool(terminated[i]))
+        memory.add(
+            states[i], int(actions[i]), float(rewards[i]), next_states[i], bool(terminated[i])
+        )
     return memory
 
 
 def _describe_case(stream: tuple, n_clusters: int, capacity: int, distance_on: str) -> str:
-    return (f"{len(stream[1])} transitions, n_clusters={n_clusters}, capacity={capacity}, "
-            f"distance_on={distance_on!r}")
+    return (
+        f"{len(stream[1])} transitions, n_clusters={n_clusters}, capacity={capacity}, "
+        f"distance_on={distance_on!r}"
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -91,8 +100,7 @@ def check_transition_vector(transition_vector) -> None:
     s = np.array([0.02, -0.4, 0.03, 0.7])
     s_next = np.array([0.01, -0.6, 0.04, 1.0])
     cases = [
-        ("CartPole step (s, a=1, r=1.0, s', done=False)", (s, 1, 1.0, s_next, False),
-         "transition"),
+        ("CartPole step (s, a=1, r=1.0, s', done=False)", (s, 1, 1.0, s_next, False), "transition"),
         ("terminal step (done=True, r=0.0)", (s, 0, 0.0, s_next, True), "transition"),
         ("one-feature state, given as lists", ([2.0], 1, 1.0, [2.5], False), "transition"),
         ("distance_on='state'", (s, 1, 1.0, s_next, True), "state"),
@@ -101,22 +109,31 @@ def check_transition_vector(transition_vector) -> None:
         if distance_on == "state":
             expected = np.asarray(st, dtype=np.float64)
         else:
-            expected = np.concatenate([np.asarray(st, float), [a, r], np.asarray(st2, float),
-                                       [float(done)]])
+            expected = np.concatenate(
+                [np.asarray(st, float), [a, r], np.asarray(st2, float), [float(done)]]
+            )
         got = call(check, label, transition_vector, st, a, r, st2, done, distance_on=distance_on)
         try:
             got_array = np.asarray(got, dtype=np.float64)
         except (TypeError, ValueError):
-            check.fail(label, f"expected a 1-D array of numbers, got {got!r}",
-                       "return one flat numpy array, e.g. with np.concatenate")
+            check.fail(
+                label,
+                f"expected a 1-D array of numbers, got {got!r}",
+                "return one flat numpy array, e.g. with np.concatenate",
+            )
         if got_array.shape != expected.shape:
-            hint = (f"with distance_on={distance_on!r} the vector has "
-                    + ("d entries: the state only" if distance_on == "state"
-                       else "2 d + 3 entries: s (d), a, r, s' (d), done"))
-            check.fail(label, f"expected shape {expected.shape}, got shape {got_array.shape}",
-                       hint)
-        check.case(label, got_array, expected,
-                   hint="the order is s, a, r, s', done, with done as 1.0 or 0.0")
+            hint = f"with distance_on={distance_on!r} the vector has " + (
+                "d entries: the state only"
+                if distance_on == "state"
+                else "2 d + 3 entries: s (d), a, r, s' (d), done"
+            )
+            check.fail(label, f"expected shape {expected.shape}, got shape {got_array.shape}", hint)
+        check.case(
+            label,
+            got_array,
+            expected,
+            hint="the order is s, a, r, s', done, with done as 1.0 or 0.0",
+        )
     check.done()
 
 
@@ -152,33 +169,55 @@ def check_nearest_centre(nearest_centre) -> None:
     """
     check = Checker("06.2", "the nearest centre")
     cases = [
-        ("a single centre", np.array([3.0, 1.0]), np.array([[0.0, 0.0]]),
-         "with one centre the answer is 0"),
-        ("a tie: x = [1, 1] is sqrt(2) from both centres [0, 0] and [2, 2]",
-         np.array([1.0, 1.0]), np.array([[0.0, 0.0], [2.0, 2.0], [5.0, 5.0]]),
-         "equal distances go to the LOWEST index, as np.argmin (and ClusterMemory) decide: "
-         "a loop that updates on `<=` picks the last one"),
-        ("Euclidean, not Manhattan: x = [0, 0], centres [1.5, 0] and [1, 1]",
-         np.array([0.0, 0.0]), np.array([[1.5, 0.0], [1.0, 1.0]]),
-         "[1, 1] is sqrt(2) = 1.41 away, [1.5, 0] is 1.5: square the differences, do not take "
-         "their absolute values"),
-        ("every feature counts: x = [0, 0, 0], centres [0.1, 5, 0] and [1, 0, 1]",
-         np.zeros(3), np.array([[0.1, 5.0, 0.0], [1.0, 0.0, 1.0]]),
-         "sum the squared differences over all the features, not only the first"),
+        (
+            "a single centre",
+            np.array([3.0, 1.0]),
+            np.array([[0.0, 0.0]]),
+            "with one centre the answer is 0",
+        ),
+        (
+            "a tie: x = [1, 1] is sqrt(2) from both centres [0, 0] and [2, 2]",
+            np.array([1.0, 1.0]),
+            np.array([[0.0, 0.0], [2.0, 2.0], [5.0, 5.0]]),
+            "equal distances go to the LOWEST index, as np.argmin (and ClusterMemory) decide: "
+            "a loop that updates on `<=` picks the last one",
+        ),
+        (
+            "Euclidean, not Manhattan: x = [0, 0], centres [1.5, 0] and [1, 1]",
+            np.array([0.0, 0.0]),
+            np.array([[1.5, 0.0], [1.0, 1.0]]),
+            "[1, 1] is sqrt(2) = 1.41 away, [1.5, 0] is 1.5: square the differences, do not take "
+            "their absolute values",
+        ),
+        (
+            "every feature counts: x = [0, 0, 0], centres [0.1, 5, 0] and [1, 0, 1]",
+            np.zeros(3),
+            np.array([[0.1, 5.0, 0.0], [1.0, 0.0, 1.0]]),
+            "sum the squared differences over all the features, not only the first",
+        ),
     ]
     rng = np.random.default_rng(6_2)
     for k in (3, 8):
         centres = rng.normal(size=(k, 11)).astype(np.float32).astype(np.float64)
         x = rng.normal(size=11).astype(np.float32).astype(np.float64)
-        cases.append((f"seeded random: {k} centres in 11 dimensions", x, centres,
-                      "the Euclidean distance is sqrt(sum((x - centre)**2)) over all entries"))
+        cases.append(
+            (
+                f"seeded random: {k} centres in 11 dimensions",
+                x,
+                centres,
+                "the Euclidean distance is sqrt(sum((x - centre)**2)) over all entries",
+            )
+        )
     for label, x, centres, hint in cases:
         expected = _package_nearest(x, centres)
         got = call(check, label, nearest_centre, x.copy(), centres.copy())
         if isinstance(got, (bool, np.bool_)) or not isinstance(got, (int, np.integer)):
-            check.fail(label, f"expected an int index, got {got!r}",
-                       "return the index of the nearest centre (e.g. int(np.argmin(distances))), "
-                       "not the distance")
+            check.fail(
+                label,
+                f"expected an int index, got {got!r}",
+                "return the index of the nearest centre (e.g. int(np.argmin(distances))), "
+                "not the distance",
+            )
         check.case(label, int(got), expected, hint=hint)
     check.done()
 
@@ -194,15 +233,32 @@ def _sorted_rows(rows: np.ndarray, width: int) -> np.ndarray:
     return rows[np.lexsort(rows.T[::-1])] if len(rows) else rows
 
 
-def _compare_clusters(check: Checker, label: str, got, stream: tuple, n_clusters: int,
-                      capacity: int, distance_on: str, hint: str) -> None:
+def _compare_clusters(
+    check: Checker,
+    label: str,
+    got,
+    stream: tuple,
+    n_clusters: int,
+    capacity: int,
+    distance_on: str,
+    hint: str,
+) -> None:
     """Compare the learner's clusters (lists of stream indices) with a real ClusterMemory."""
     setting = f"[{_describe_case(stream, n_clusters, capacity, distance_on)}] "
     _compare(check, label, setting, got, stream, n_clusters, capacity, distance_on, hint)
 
 
-def _compare(check: Checker, label: str, setting: str, got, stream: tuple, n_clusters: int,
-             capacity: int, distance_on: str, hint: str) -> None:
+def _compare(
+    check: Checker,
+    label: str,
+    setting: str,
+    got,
+    stream: tuple,
+    n_clusters: int,
+    capacity: int,
+    distance_on: str,
+    hint: str,
+) -> None:
     """:func:`_compare_clusters`; ``setting`` (the case's parameters) starts every failure."""
     states = stream[0]
     memory = _package_memory(stream, n_clusters, capacity, distance_on)
@@ -210,29 +266,41 @@ def _compare(check: Checker, label: str, setting: str, got, stream: tuple, n_clu
     try:
         clusters = [list(int(i) for i in cluster) for cluster in got]
     except TypeError:
-        check.fail(label,
-                   setting + f"expected a list of {n_clusters} lists of stream indices, "
-                   f"got {got!r}",
-                   "return `clusters`: one list per cluster, oldest index first")
+        check.fail(
+            label,
+            setting + f"expected a list of {n_clusters} lists of stream indices, got {got!r}",
+            "return `clusters`: one list per cluster, oldest index first",
+        )
     if len(clusters) != n_clusters:
-        check.fail(label,
-                   setting + f"expected {n_clusters} clusters (lists), got {len(clusters)}",
-                   "return one list per cluster, also for clusters still empty ([])")
+        check.fail(
+            label,
+            setting + f"expected {n_clusters} clusters (lists), got {len(clusters)}",
+            "return one list per cluster, also for clusters still empty ([])",
+        )
     if any(i < 0 or i >= len(states) for cluster in clusters for i in cluster):
-        check.fail(label, setting + "an index is outside the stream",
-                   "store stream indices 0 .. T-1")
+        check.fail(
+            label, setting + "an index is outside the stream", "store stream indices 0 .. T-1"
+        )
     sizes = [len(cluster) for cluster in clusters]
     expected_sizes = memory.cluster_sizes.tolist()
     if sizes != expected_sizes:
         extra = ""
         if max(sizes) > m and max(sizes) <= -(-capacity // n_clusters):
-            extra = (f"each cluster holds at most capacity // n_clusters = {m} transitions "
-                     "(ClusterMemory.cluster_capacity), not round(capacity / n_clusters). ")
+            extra = (
+                f"each cluster holds at most capacity // n_clusters = {m} transitions "
+                "(ClusterMemory.cluster_capacity), not round(capacity / n_clusters). "
+            )
         elif max(sizes) > m:
-            extra = (f"a cluster holds {max(sizes)} > capacity // n_clusters = {m}: a full "
-                     "cluster must drop its oldest before taking the new one. ")
-        check.fail(label, setting + f"cluster sizes: expected {expected_sizes} (ClusterMemory."
-                   f"cluster_sizes), got {sizes}", extra + hint)
+            extra = (
+                f"a cluster holds {max(sizes)} > capacity // n_clusters = {m}: a full "
+                "cluster must drop its oldest before taking the new one. "
+            )
+        check.fail(
+            label,
+            setting + f"cluster sizes: expected {expected_sizes} (ClusterMemory."
+            f"cluster_sizes), got {sizes}",
+            extra + hint,
+        )
     expected_centres = memory.centres
     for c, cluster in enumerate(clusters):
         if not cluster:
@@ -291,44 +359,109 @@ def check_cluster_stream(cluster_stream) -> None:
 
     def stream_of(rows):
         s, a, r, s2, t = zip(*rows, strict=True)
-        return (np.array(s, np.float32).reshape(len(rows), -1), np.array(a),
-                np.array(r, float), np.array(s2, np.float32).reshape(len(rows), -1),
-                np.array(t, bool))
+        return (
+            np.array(s, np.float32).reshape(len(rows), -1),
+            np.array(a),
+            np.array(r, float),
+            np.array(s2, np.float32).reshape(len(rows), -1),
+            np.array(t, bool),
+        )
 
-    toy = stream_of([(0.0, 0, 1.0, 0.1, 0), (2.0, 1, 1.0, 2.2, 0), (0.1, 0, 1.0, 0.2, 0),
-                     (2.2, 1, 0.0, 2.5, 1), (0.2, 1, 1.0, 0.1, 0), (0.1, 0, 1.0, 0.0, 0)])
-    identical = stream_of([(0.5, 0, 1.0, 0.5, 0), (0.5, 0, 1.0, 0.5, 0), (0.6, 0, 1.0, 0.6, 0),
-                           (3.0, 1, 1.0, 3.0, 0)])
+    toy = stream_of(
+        [
+            (0.0, 0, 1.0, 0.1, 0),
+            (2.0, 1, 1.0, 2.2, 0),
+            (0.1, 0, 1.0, 0.2, 0),
+            (2.2, 1, 0.0, 2.5, 1),
+            (0.2, 1, 1.0, 0.1, 0),
+            (0.1, 0, 1.0, 0.0, 0),
+        ]
+    )
+    identical = stream_of(
+        [(0.5, 0, 1.0, 0.5, 0), (0.5, 0, 1.0, 0.5, 0), (0.6, 0, 1.0, 0.6, 0), (3.0, 1, 1.0, 3.0, 0)]
+    )
     # (1, ·, ·, 1, ·) is at squared distance 2 from both (0, ..., 0) and (2, ..., 2).
-    tie = stream_of([(0.0, 0, 0.0, 0.0, 0), (2.0, 0, 0.0, 2.0, 0), (1.0, 0, 0.0, 1.0, 0),
-                     (1.0, 0, 0.0, 1.0, 0)])
+    tie = stream_of(
+        [(0.0, 0, 0.0, 0.0, 0), (2.0, 0, 0.0, 2.0, 0), (1.0, 0, 0.0, 1.0, 0), (1.0, 0, 0.0, 1.0, 0)]
+    )
     cases = [
-        ("the lesson's toy stream", toy, 2, 4, "transition",
-         "cluster 0 is full at step 4 and evicts its centre"),
-        ("seeded CartPole-like stream over the whole transition", _random_stream(rng, 60), 3,
-         12, "transition", "the distance is Euclidean over (s, a, r, s', done)"),
-        ("seeded CartPole-like stream, distance on the state only",
-         _random_stream(rng, 60), 4, 20, "state",
-         "the vectors are the states: nothing changes in the clustering itself"),
-        ("fewer transitions than clusters (clusters 2 and 3 stay empty)",
-         _random_stream(rng, 2), 4, 8, "transition",
-         "the first n_clusters transitions open clusters 0, 1, 2, ... in order; a cluster "
-         "not opened yet is an empty list"),
-        ("the second transition equals the first (distance 0)", identical, 2, 4, "transition",
-         "an empty cluster takes the next transition, whatever the distances: the first "
-         "n_clusters transitions open one cluster each (an empty cluster has no centre, "
-         "not a centre at 0); the later ties between the two equal centres go to the lowest "
-         "index, cluster 0"),
-        ("a tie: the third transition is equally far from both centres", tie, 2, 6,
-         "transition", "a tie goes to the lowest index, as np.argmin and ClusterMemory decide"),
-        ("clusters of one transition (capacity = n_clusters)", _random_stream(rng, 12), 3, 3,
-         "transition", "with room for one, every join evicts: the centre is the newest"),
-        ("one cluster: a ring buffer", _random_stream(rng, 15), 1, 5, "transition",
-         "with one cluster every transition joins cluster 0, which keeps the last 5"),
-        ("capacity 8 and 3 clusters: each holds 8 // 3 = 2", _random_stream(rng, 30), 3, 8,
-         "transition",
-         "size the clusters as ClusterMemory does: capacity // n_clusters (the paper's code "
-         "used round(2000 / k))"),
+        (
+            "the lesson's toy stream",
+            toy,
+            2,
+            4,
+            "transition",
+            "cluster 0 is full at step 4 and evicts its centre",
+        ),
+        (
+            "seeded CartPole-like stream over the whole transition",
+            _random_stream(rng, 60),
+            3,
+            12,
+            "transition",
+            "the distance is Euclidean over (s, a, r, s', done)",
+        ),
+        (
+            "seeded CartPole-like stream, distance on the state only",
+            _random_stream(rng, 60),
+            4,
+            20,
+            "state",
+            "the vectors are the states: nothing changes in the clustering itself",
+        ),
+        (
+            "fewer transitions than clusters (clusters 2 and 3 stay empty)",
+            _random_stream(rng, 2),
+            4,
+            8,
+            "transition",
+            "the first n_clusters transitions open clusters 0, 1, 2, ... in order; a cluster "
+            "not opened yet is an empty list",
+        ),
+        (
+            "the second transition equals the first (distance 0)",
+            identical,
+            2,
+            4,
+            "transition",
+            "an empty cluster takes the next transition, whatever the distances: the first "
+            "n_clusters transitions open one cluster each (an empty cluster has no centre, "
+            "not a centre at 0); the later ties between the two equal centres go to the lowest "
+            "index, cluster 0",
+        ),
+        (
+            "a tie: the third transition is equally far from both centres",
+            tie,
+            2,
+            6,
+            "transition",
+            "a tie goes to the lowest index, as np.argmin and ClusterMemory decide",
+        ),
+        (
+            "clusters of one transition (capacity = n_clusters)",
+            _random_stream(rng, 12),
+            3,
+            3,
+            "transition",
+            "with room for one, every join evicts: the centre is the newest",
+        ),
+        (
+            "one cluster: a ring buffer",
+            _random_stream(rng, 15),
+            1,
+            5,
+            "transition",
+            "with one cluster every transition joins cluster 0, which keeps the last 5",
+        ),
+        (
+            "capacity 8 and 3 clusters: each holds 8 // 3 = 2",
+            _random_stream(rng, 30),
+            3,
+            8,
+            "transition",
+            "size the clusters as ClusterMemory does: capacity // n_clusters (the paper's code "
+            "used round(2000 / k))",
+        ),
     ]
     for label, stream, n_clusters, capacity, distance_on, hint in cases:
         vectors = _vectors(stream, distance_on)

@@ -96,12 +96,17 @@ def check_bootstrap_ci(function: Callable) -> None:
         got = call(check, label, function, scores.copy(), confidence, 10_000, 0)
         pair = _pair(got)
         if pair is None:
-            check.fail(label, f"expected two finite numbers (low, high), got {got!r}",
-                       "return a tuple (low, high) of floats")
+            check.fail(
+                label,
+                f"expected two finite numbers (low, high), got {got!r}",
+                "return a tuple (low, high) of floats",
+            )
         expected = mean_ci(scores, confidence, 20_000, _CHECK_SEED, method="percentile")
         spread = float(scores.std()) / math.sqrt(scores.size)
         tolerance = _TOLERANCE * spread
-        close = abs(pair[0] - expected.low) <= tolerance and abs(pair[1] - expected.high) <= tolerance
+        close = (
+            abs(pair[0] - expected.low) <= tolerance and abs(pair[1] - expected.high) <= tolerance
+        )
         if not close:
             check.fail(
                 label,
@@ -110,28 +115,41 @@ def check_bootstrap_ci(function: Callable) -> None:
                 _bootstrap_hint(pair, (expected.low, expected.high), scores),
             )
         check.passed.append(f"{label}: within ±{tolerance:.2f} of the package's interval")
-        check.ok(f"{label}: low <= mean <= high", pair[0] <= float(scores.mean()) <= pair[1],
-                 f"the interval ({pair[0]:.2f}, {pair[1]:.2f}) does not contain the mean "
-                 f"{scores.mean():.2f}", "return (low, high) in that order")
+        check.ok(
+            f"{label}: low <= mean <= high",
+            pair[0] <= float(scores.mean()) <= pair[1],
+            f"the interval ({pair[0]:.2f}, {pair[1]:.2f}) does not contain the mean "
+            f"{scores.mean():.2f}",
+            "return (low, high) in that order",
+        )
 
     label = "the same seed twice gives the same interval"
     first = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 2_000, 3))
     second = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 2_000, 3))
-    check.ok(label, first is not None and first == second,
-             f"seed 3 gave {first} and then {second}",
-             "make the generator from the argument: rng = np.random.default_rng(seed); never "
-             "the global np.random functions or an unseeded default_rng()")
+    check.ok(
+        label,
+        first is not None and first == second,
+        f"seed 3 gave {first} and then {second}",
+        "make the generator from the argument: rng = np.random.default_rng(seed); never "
+        "the global np.random functions or an unseeded default_rng()",
+    )
     label = "another seed gives other draws"
     other = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 2_000, 4))
-    check.ok(label, other is not None and other != first,
-             f"seeds 3 and 4 gave the same interval {first}",
-             "the resamples must come from np.random.default_rng(seed), so the seed matters")
+    check.ok(
+        label,
+        other is not None and other != first,
+        f"seeds 3 and 4 gave the same interval {first}",
+        "the resamples must come from np.random.default_rng(seed), so the seed matters",
+    )
 
     label = "all-equal scores [5, 5, 5, 5]"
     expected = mean_ci([5.0] * 4, method="percentile")
-    check.case(label, _pair(call(check, label, function, np.full(4, 5.0), 0.95, 1_000, 0)),
-               (expected.low, expected.high),
-               "every resample of equal scores has the same mean: the interval is (5, 5)")
+    check.case(
+        label,
+        _pair(call(check, label, function, np.full(4, 5.0), 0.95, 1_000, 0)),
+        (expected.low, expected.high),
+        "every resample of equal scores has the same mean: the interval is (5, 5)",
+    )
 
     label = "a single run [236.0] raises ValueError"
     try:
@@ -141,14 +159,20 @@ def check_bootstrap_ci(function: Callable) -> None:
     except ExerciseNotDone:
         raise
     except Exception as error:  # noqa: BLE001 - report any other failure of the learner's code
-        check.fail(label, f"expected ValueError, your function raised {type(error).__name__}: "
-                   f"{error}", "raise ValueError('need at least 2 runs ...') when len(scores) < 2")
+        check.fail(
+            label,
+            f"expected ValueError, your function raised {type(error).__name__}: {error}",
+            "raise ValueError('need at least 2 runs ...') when len(scores) < 2",
+        )
     else:
-        check.fail(label, f"expected ValueError, got {got!r}",
-                   "one run has no spread to resample: every resample repeats it and the "
-                   "'interval' has zero width, which would claim certainty from one seed (the "
-                   "paper's situation). Raise ValueError when len(scores) < 2, as "
-                   "dqn_lessons.stats.mean_ci does.")
+        check.fail(
+            label,
+            f"expected ValueError, got {got!r}",
+            "one run has no spread to resample: every resample repeats it and the "
+            "'interval' has zero width, which would claim certainty from one seed (the "
+            "paper's situation). Raise ValueError when len(scores) < 2, as "
+            "dqn_lessons.stats.mean_ci does.",
+        )
     check.done()
 
 
@@ -208,8 +232,10 @@ def check_iqm(function: Callable) -> None:
     """
     check = Checker("08.2", "the interquartile mean")
     cases = (
-        ("10 unsorted runs (cut 2 + 2, average 6)", [265.0, 236.0, 410.0, 241.0, 250.0, 120.0,
-                                                     262.0, 231.0, 255.0, 248.0]),
+        (
+            "10 unsorted runs (cut 2 + 2, average 6)",
+            [265.0, 236.0, 410.0, 241.0, 250.0, 120.0, 262.0, 231.0, 255.0, 248.0],
+        ),
         ("8 runs (cut 2 + 2)", [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 100.0]),
         ("7 runs (cut 1 + 1)", [9.0, 1.0, 8.0, 2.0, 7.0, 3.0, 50.0]),
         ("6 runs (cut 1 + 1; round(1.5) would cut 2)", [10.0, 40.0, 20.0, 30.0, 0.0, 90.0]),
@@ -240,8 +266,10 @@ def _improvement_hint(got: float, x: np.ndarray, y: np.ndarray, expected: float)
     if math.isclose(got, 1.0 - expected):
         return "the direction is swapped: count the pairs where the run of x (the variant) wins"
     if x.size == y.size and math.isclose(got, float(np.mean(x > y) + 0.5 * np.mean(x == y))):
-        return ("compare every run of x with every run of y (all n·m pairs, e.g. "
-                "x[:, None] > y[None, :]), not x[i] with y[i]: the seeds are not paired")
+        return (
+            "compare every run of x with every run of y (all n·m pairs, e.g. "
+            "x[:, None] > y[None, :]), not x[i] with y[i]: the seeds are not paired"
+        )
     return "average 1[x_i > y_j] + 0.5·1[x_i = y_j] over all n·m pairs (i, j)"
 
 
@@ -288,6 +316,12 @@ def check_probability_of_improvement(function: Callable) -> None:
             hint = _improvement_hint(float(got), x, y, expected)
         except (TypeError, ValueError):
             hint = "return one float in [0, 1]"
-        check.case(f"{label}: x = {x.tolist()}, y = {y.tolist()}", got, expected, hint,
-                   atol=1e-9, rtol=1e-9)
+        check.case(
+            f"{label}: x = {x.tolist()}, y = {y.tolist()}",
+            got,
+            expected,
+            hint,
+            atol=1e-9,
+            rtol=1e-9,
+        )
     check.done()

@@ -121,9 +121,12 @@ def check_descend(function: Callable) -> None:
     wrong = np.flatnonzero(got != expected)
     if wrong.size:
         u = float(queries[wrong[0]])
-        check.fail(label, f"at u = {u:.6g} expected leaf {expected[wrong[0]]}, got "
-                   f"{got[wrong[0]]} ({wrong.size} of 60 wrong)",
-                   _descend_hint(got[wrong[0]], nodes, u, int(expected[wrong[0]])))
+        check.fail(
+            label,
+            f"at u = {u:.6g} expected leaf {expected[wrong[0]]}, got "
+            f"{got[wrong[0]]} ({wrong.size} of 60 wrong)",
+            _descend_hint(got[wrong[0]], nodes, u, int(expected[wrong[0]])),
+        )
     check.passed.append(label)
     check.done()
 
@@ -193,8 +196,10 @@ def check_stratified_sample(function: Callable) -> None:
         memory.update_priorities(np.arange(20), td_errors)
         nodes = memory._tree._nodes.copy()
         expected = memory.sample(batch_size).indices
-        label = (f"PrioritizedMemory(capacity=20, alpha={alpha}), batch {batch_size}, "
-                 f"rng = default_rng({seed})")
+        label = (
+            f"PrioritizedMemory(capacity=20, alpha={alpha}), batch {batch_size}, "
+            f"rng = default_rng({seed})"
+        )
         got = call(check, label, function, nodes, batch_size, np.random.default_rng(seed))
         check.case(label, got, expected, _stratified_hint(got, expected, nodes, batch_size))
     check.done()
@@ -224,12 +229,15 @@ def _weights_hint(got, p, indices, alpha, beta) -> str:
         ),
         "the exponent is −β: rare transitions (small P(i)) get the LARGEST weights": (
             (p.size * probabilities[indices]) ** beta
-        ) / ((p.size * probabilities[indices]) ** beta).max(),
+        )
+        / ((p.size * probabilities[indices]) ** beta).max(),
         "normalise by the maximum, not by the sum": raw / raw.sum(),
     }
     for hint, guess in guesses.items():
-        if guess.shape == got.shape and np.allclose(got, guess, rtol=1e-5, atol=1e-9) and not (
-            np.allclose(guess, right, rtol=1e-5, atol=1e-9)
+        if (
+            guess.shape == got.shape
+            and np.allclose(got, guess, rtol=1e-5, atol=1e-9)
+            and not (np.allclose(guess, right, rtol=1e-5, atol=1e-9))
         ):
             return hint
     return "P = p**alpha / sum(p**alpha); w = (N * P[indices]) ** -beta; return w / w.max()"
@@ -263,11 +271,19 @@ def check_is_weights(function: Callable) -> None:
         if 0 in batch.indices:  # pragma: no cover - fixed by the seeds; guards the case's point
             raise RuntimeError("check_is_weights: the batch must leave out slot 0")
         p = np.abs(td_errors) + memory.epsilon
-        label = (f"TD errors {td_errors.tolist()}, alpha {alpha}, beta {beta}, batch slots "
-                 f"{batch.indices.tolist()} (slot 0, the least likely, not drawn)")
+        label = (
+            f"TD errors {td_errors.tolist()}, alpha {alpha}, beta {beta}, batch slots "
+            f"{batch.indices.tolist()} (slot 0, the least likely, not drawn)"
+        )
         got = call(check, label, function, p.copy(), batch.indices.copy(), alpha, beta)
-        check.case(label, got, batch.weights.astype(np.float64),
-                   _weights_hint(got, p, batch.indices, alpha, beta), atol=1e-7, rtol=1e-5)
+        check.case(
+            label,
+            got,
+            batch.weights.astype(np.float64),
+            _weights_hint(got, p, batch.indices, alpha, beta),
+            atol=1e-7,
+            rtol=1e-5,
+        )
     p = np.array([0.5, 2.0, 1.0, 4.0, 0.25])
     for label, indices, alpha, beta in (
         ("a repeated slot", np.array([3, 1, 3, 2]), 0.7, 0.5),
@@ -277,6 +293,7 @@ def check_is_weights(function: Callable) -> None:
         label = f"{label}: priorities {p.tolist()}, slots {indices.tolist()}"
         expected = _weights(p, indices, alpha, beta)
         got = call(check, label, function, p.copy(), indices.copy(), alpha, beta)
-        check.case(label, got, expected, _weights_hint(got, p, indices, alpha, beta),
-                   atol=1e-9, rtol=1e-9)
+        check.case(
+            label, got, expected, _weights_hint(got, p, indices, alpha, beta), atol=1e-9, rtol=1e-9
+        )
     check.done()

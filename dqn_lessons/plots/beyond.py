@@ -191,8 +191,10 @@ def plot_overestimation(
     if title is None:
         rho, gap = float(bias.get("correlation", 0.0)), float(bias.get("gap", 0.0))
         if rho == 0.0 and gap == 0.0:
-            title = ("Independent errors, equal true values:\n"
-                     "the max is biased upward, the double estimator is not")
+            title = (
+                "Independent errors, equal true values:\n"
+                "the max is biased upward, the double estimator is not"
+            )
         else:
             setting = ", ".join(
                 part
@@ -246,8 +248,9 @@ def plot_multiagent(
     x = np.arange(len(feature_names))
     for i, mode in enumerate(modes):
         mean = np.asarray(coverage[mode], float).mean(axis=0)
-        right.bar(x + (i - (len(modes) - 1) / 2) * width, mean, width=width, color=f"C{i}",
-                  label=mode)
+        right.bar(
+            x + (i - (len(modes) - 1) / 2) * width, mean, width=width, color=f"C{i}", label=mode
+        )
     right.set_xticks(x, ["\n".join(name.rsplit(" ", 1)) for name in feature_names])
     right.set_ylim(0, 1.05)
     right.set_ylabel("memory range / range visited by all agents")

@@ -134,7 +134,9 @@ def _check_features(features, state_dim: int) -> tuple[int, int]:
         pair = ()
     if (
         len(pair) != 2
-        or any(isinstance(f, (bool, np.bool_)) or not isinstance(f, (int, np.integer)) for f in pair)
+        or any(
+            isinstance(f, (bool, np.bool_)) or not isinstance(f, (int, np.integer)) for f in pair
+        )
         or not all(0 <= f < state_dim for f in pair)
         or pair[0] == pair[1]
     ):
@@ -418,8 +420,10 @@ def weight_heatmap(
             pad = 0.1 * (high - low) or 0.1
             extent += [low - pad, high + pad]
     extent = np.asarray(extent, dtype=np.float64)
-    if extent.shape != (4,) or not np.isfinite(extent).all() or not (
-        extent[0] < extent[1] and extent[2] < extent[3]
+    if (
+        extent.shape != (4,)
+        or not np.isfinite(extent).all()
+        or not (extent[0] < extent[1] and extent[2] < extent[3])
     ):
         raise ValueError(f"extent must be finite (x_min < x_max, y_min < y_max), got {extent}")
     x = np.linspace(extent[0], extent[1], grid)
@@ -452,8 +456,15 @@ def _mark_centres(ax: Axes, memory: ClusterMemory, fx: int, fy: int, colours) ->
     k = _opened(memory)
     centres = memory.centres[:k]
     ax.scatter(
-        centres[:, fx], centres[:, fy], s=160, marker="X", c=colours[:k],
-        edgecolors="black", linewidths=1.2, label="centre (oldest member)", zorder=3,
+        centres[:, fx],
+        centres[:, fy],
+        s=160,
+        marker="X",
+        c=colours[:k],
+        edgecolors="black",
+        linewidths=1.2,
+        label="centre (oldest member)",
+        zorder=3,
     )
 
 
@@ -514,7 +525,9 @@ def plot_cluster_sizes(
     ax = _new_axes(ax)
     colours = _colours(k)
     for c in range(k):
-        ax.plot(added, sizes[:, c], color=colours[c], lw=1.5, label=f"cluster {c}" if k <= 8 else None)
+        ax.plot(
+            added, sizes[:, c], color=colours[c], lw=1.5, label=f"cluster {c}" if k <= 8 else None
+        )
     if cluster_capacity is not None:
         ax.axhline(cluster_capacity, color="grey", ls="--", lw=1, label="cluster capacity")
     ax.set_xlabel("transitions added")
@@ -532,15 +545,28 @@ def _draw_heatmap(ax: Axes, memory, heat: WeightGrid, cluster, current, weightin
         values, what = heat.weights[:, :, cluster], f"weight of cluster {cluster}"
     dx, dy = (heat.x[1] - heat.x[0]) / 2, (heat.y[1] - heat.y[0]) / 2  # pixel centres on the grid
     image = ax.imshow(
-        values, origin="lower", aspect="auto", vmin=0.0, vmax=1.0, cmap="viridis",
+        values,
+        origin="lower",
+        aspect="auto",
+        vmin=0.0,
+        vmax=1.0,
+        cmap="viridis",
         extent=(heat.x[0] - dx, heat.x[-1] + dx, heat.y[0] - dy, heat.y[-1] + dy),
     )
     states = memory_states(memory)
     ax.scatter(states[:, fx], states[:, fy], s=2, c="white", alpha=0.25, linewidths=0)
     colours = _colours(memory.n_clusters)
     _mark_centres(ax, memory, fx, fy, colours)
-    ax.scatter([current[fx]], [current[fy]], marker="*", s=220, c="red", edgecolors="white",
-               label="current state", zorder=4)
+    ax.scatter(
+        [current[fx]],
+        [current[fy]],
+        marker="*",
+        s=220,
+        c="red",
+        edgecolors="white",
+        label="current state",
+        zorder=4,
+    )
     ax.set_xlabel(_feature_name(fx))
     ax.set_ylabel(_feature_name(fy))
     ax.set_title(f"{weighting}, k = {memory.n_clusters}")
@@ -578,7 +604,10 @@ def plot_weight_heatmaps(
         cluster = _check_int("cluster", cluster, 0, _opened(memory) - 1)
     current = _check_current_state(current_state, memory.state_dim)
     fig, axes = plt.subplots(
-        1, len(weightings), figsize=(5.5 * len(weightings), 4.5), layout="constrained",
+        1,
+        len(weightings),
+        figsize=(5.5 * len(weightings), 4.5),
+        layout="constrained",
         squeeze=False,
     )
     for ax, weighting in zip(axes[0], weightings, strict=True):
@@ -613,8 +642,9 @@ def plot_batch_composition(
     width = 0.8 / len(weightings)
     for i, weighting in enumerate(weightings):
         counts = batch_composition(memory, batch_size, state, weighting)
-        ax.bar(np.arange(k) + (i - (len(weightings) - 1) / 2) * width, counts, width,
-               label=weighting)
+        ax.bar(
+            np.arange(k) + (i - (len(weightings) - 1) / 2) * width, counts, width, label=weighting
+        )
     ax.set_xticks(np.arange(k))
     ax.set_xlabel("cluster")
     ax.set_ylabel(f"transitions in a batch of {batch_size}")
@@ -652,7 +682,9 @@ def cluster_view(
     Returns:
         The Figure (two panels).
     """
-    fill = fill_cluster_memory(transitions, n_clusters, capacity, distance_on=distance_on, seed=seed)
+    fill = fill_cluster_memory(
+        transitions, n_clusters, capacity, distance_on=distance_on, seed=seed
+    )
     fig, (left, right) = plt.subplots(1, 2, figsize=(12.0, 4.5), layout="constrained")
     plot_clusters(fill.memory, features, ax=left)
     plot_cluster_sizes(fill.added, fill.sizes, fill.memory.cluster_capacity, ax=right)

@@ -455,8 +455,7 @@ def plot_running_average(
             else f"Trailing mean over {window} scored episodes (not the paper's Fig. 6 curve)"
         )
         title = (
-            f"{head}\nmean and {confidence * 100:g} % t-interval over "
-            f"{_seed_text(counts)}{note}"
+            f"{head}\nmean and {confidence * 100:g} % t-interval over {_seed_text(counts)}{note}"
         )
     ax.set_title(title)
     return fig
@@ -516,8 +515,7 @@ def plot_fig6(
     right.tick_params(labelleft=True)
     counts = [len(list(run_scored[name])) for name in (order or list(run_scored))]
     fig.suptitle(
-        f"Fig. 6 re-drawn over {_seed_text(counts)}: mean over seeds, "
-        f"{confidence * 100:g} % t-band"
+        f"Fig. 6 re-drawn over {_seed_text(counts)}: mean over seeds, {confidence * 100:g} % t-band"
     )
     return fig
 

@@ -384,10 +384,22 @@ def plot_batch_coverage(
         top = max(1, counts.max())
         quantile_edges = np.quantile(values, np.linspace(0.0, 1.0, n_bins + 1))[1:-1]
         ax.vlines(quantile_edges, 0, top, color="0.35", lw=0.4, alpha=0.6)
-        ax.plot(uniform[:, f], np.full(len(uniform), -0.07 * top), "|", color="tab:blue",
-                ms=9, label="uniform batch")
-        ax.plot(quantile[:, f], np.full(len(quantile), -0.16 * top), "|", color="tab:orange",
-                ms=9, label="quantile (rank-bin) batch")
+        ax.plot(
+            uniform[:, f],
+            np.full(len(uniform), -0.07 * top),
+            "|",
+            color="tab:blue",
+            ms=9,
+            label="uniform batch",
+        )
+        ax.plot(
+            quantile[:, f],
+            np.full(len(quantile), -0.16 * top),
+            "|",
+            color="tab:orange",
+            ms=9,
+            label="quantile (rank-bin) batch",
+        )
         ax.set_ylim(-0.22 * top, 1.05 * top)
         ax.set_xlabel(feature_names[f])
         ax.set_ylabel("stored transitions")
@@ -396,10 +408,20 @@ def plot_batch_coverage(
             fontsize="medium",
         )
         ax = axes[1, f]
-        ax.stairs(_draws_per_rank_bin(values, uniform[:, f], n_bins), bin_index,
-                  color="tab:blue", lw=1.5, label="uniform batch")
-        ax.stairs(_draws_per_rank_bin(values, quantile[:, f], n_bins), bin_index,
-                  color="tab:orange", lw=1.5, label="quantile batch")
+        ax.stairs(
+            _draws_per_rank_bin(values, uniform[:, f], n_bins),
+            bin_index,
+            color="tab:blue",
+            lw=1.5,
+            label="uniform batch",
+        )
+        ax.stairs(
+            _draws_per_rank_bin(values, quantile[:, f], n_bins),
+            bin_index,
+            color="tab:orange",
+            lw=1.5,
+            label="quantile batch",
+        )
         ax.axhline(0, color="black", lw=0.6)
         ax.set_xlabel(f"rank bin of {feature_names[f]} (low → high)")
         ax.set_ylabel("draws in the batch")
@@ -450,8 +472,9 @@ def quantile_bins_view(memory_states, bins_per_feature: int = 16, seed: int = 0)
     uniform = memory_from_states(states, "uniform", seed=seed).sample(batch_size).states
     names = CARTPOLE_FEATURES if d == len(CARTPOLE_FEATURES) else [f"feature {i}" for i in range(d)]
     fig = plot_batch_coverage(states, uniform, quantile, int(bins_per_feature), names)
-    empty = [int((equal_width_bins(states[:, f], bins_per_feature).counts == 0).sum())
-             for f in range(d)]
+    empty = [
+        int((equal_width_bins(states[:, f], bins_per_feature).counts == 0).sum()) for f in range(d)
+    ]
     fig.suptitle(
         f"{bins_per_feature} bins per feature, batch {batch_size}; empty equal-width bins per "
         f"feature: {empty}"

@@ -271,10 +271,17 @@ def plot_memory_histograms(
         # np.histogram + stairs: the same picture as ax.hist, without a patch per bar
         visited_density, _ = np.histogram(visited[:, i], bins=edges, density=True)
         memory_density, _ = np.histogram(memory[:, i], bins=edges, density=True)
-        ax.stairs(visited_density, edges, lw=1.5, color="tab:gray",
-                  label=f"visited ({len(visited):,})")
-        ax.stairs(memory_density, edges, fill=True, alpha=0.6, color="tab:orange",
-                  label=f"memory ({len(memory):,})")
+        ax.stairs(
+            visited_density, edges, lw=1.5, color="tab:gray", label=f"visited ({len(visited):,})"
+        )
+        ax.stairs(
+            memory_density,
+            edges,
+            fill=True,
+            alpha=0.6,
+            color="tab:orange",
+            label=f"memory ({len(memory):,})",
+        )
         if log:
             ax.set_yscale("log")
         ax.set_xlabel(feature_names[i])
