@@ -256,15 +256,24 @@ def test_unfinished_exercises_raise_exercise_not_done(check):
         check(unfinished)
 
 
-def test_bootstrap_tolerance_holds_for_many_learner_seeds():
-    """The Monte-Carlo tolerance is wide enough that a correct answer passes for any seed."""
-    from dqn_lessons.stats import mean_ci
+@pytest.mark.parametrize("shift", range(12))
+def test_a_correct_bootstrap_passes_with_any_seed_and_any_way_of_drawing(shift):
+    """The Monte-Carlo tolerance is wide enough that a correct interval passes whatever its
+    draws: another seed, or resamples drawn with ``rng.choice`` instead of ``rng.integers``
+    (before, the skewed case's upper end failed a correct but unseeded answer now and then)."""
 
-    scores = checks._TEN_RUNS
-    expected = mean_ci(scores, 0.95, 20_000, checks._CHECK_SEED, method="percentile")
-    tolerance = checks._TOLERANCE * scores.std() / math.sqrt(scores.size)
-    gaps = []
-    for seed in range(40):
-        low, high = bootstrap_mean_ci(scores, 0.95, 10_000, seed)
-        gaps += [abs(low - expected.low), abs(high - expected.high)]
-    assert max(gaps) < 0.75 * tolerance
+    def other_seed(scores, confidence=0.95, n_resamples=10_000, seed=0):
+        return bootstrap_mean_ci(scores, confidence, n_resamples, seed + 1_000 * (shift + 1))
+
+    def with_choice(scores, confidence=0.95, n_resamples=10_000, seed=0):
+        scores = np.asarray(scores, dtype=float)
+        if scores.size < 2:
+            raise ValueError("scores: at least two runs")
+        rng = np.random.default_rng([seed, shift])
+        means = rng.choice(scores, size=(n_resamples, scores.size)).mean(axis=1)
+        tails = [100 * (1 - confidence) / 2, 100 * (1 + confidence) / 2]
+        low, high = np.percentile(means, tails)
+        return float(low), float(high)
+
+    checks.check_bootstrap_ci(other_seed)
+    checks.check_bootstrap_ci(with_choice)

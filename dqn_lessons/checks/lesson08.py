@@ -27,7 +27,26 @@ _TEN_RUNS = np.array([236.0, 265.0, 250.0, 241.0, 301.5, 212.25, 255.0, 248.5, 2
 # A skewed sample: one or two lucky seeds far above the rest.
 _SKEWED = np.array([180.0, 185.5, 190.0, 176.25, 182.0, 188.0, 410.0, 530.5])
 _CHECK_SEED = 20_240_611  # the check's own resampling, independent of the learner's seed
-_TOLERANCE = 0.2  # in units of the bootstrap distribution's spread s / sqrt(n)
+_NOISE_SDS = 6.0  # a correct interval is rejected only beyond 6 standard deviations of noise
+
+
+def _noise_tolerance(scores: np.ndarray, confidence: float, resamples: int) -> float:
+    """How far a correct percentile interval drawn with ``resamples`` resamples (any seed, any
+    correct way of drawing them) may fall from the check's (drawn with 4 × as many):
+    ``_NOISE_SDS`` standard deviations of the difference, the larger of the two endpoints'.
+    The standard deviations are measured here, over 16 seeds of the same bootstrap."""
+    rng = np.random.default_rng(_CHECK_SEED + 1)
+    tails = [100 * (1 - confidence) / 2, 100 * (1 + confidence) / 2]
+    ends = []
+    for _ in range(16):
+        means = np.empty(resamples)
+        for start in range(0, resamples, 25_000):  # in blocks: bounded memory
+            rows = min(25_000, resamples - start)
+            draws = rng.integers(0, scores.size, size=(rows, scores.size))
+            means[start : start + rows] = scores[draws].mean(axis=1)
+        ends.append(np.percentile(means, tails))
+    sd = float(np.max(np.std(ends, axis=0, ddof=1)))
+    return _NOISE_SDS * sd * math.sqrt(1 + 1 / 4) + 1e-9
 
 
 def _pair(value) -> tuple[float, float] | None:
@@ -76,9 +95,10 @@ def check_bootstrap_ci(function: Callable) -> None:
     The function must return the percentile bootstrap interval ``(low, high)`` of the mean of
     ``scores``. The expected interval is the package's
     ``dqn_lessons.stats.mean_ci(scores, confidence, method="percentile")`` drawn with the check's
-    own seed, so the two differ only by Monte-Carlo noise: they must agree within 0.2 standard
-    errors of the mean (``s / sqrt(n)``, the spread of the resample means), about six times
-    the standard deviation of that noise at 10 000 resamples. Cases: ten run scores at 95 %, a skewed sample at 90 %,
+    own seed and four times the resamples, so the two differ only by Monte-Carlo noise: they
+    must agree within six standard deviations of that noise, measured over 16 seeds of the
+    same bootstrap (a correct interval, drawn in any correct way, is practically never
+    rejected; one at the wrong percentiles is). Cases: ten run scores at 95 %, a skewed sample at 90 %,
     the same seed twice (identical intervals), two seeds (different draws), all-equal scores
     (a zero-width interval) and a single run (must raise ``ValueError``, as ``mean_ci`` does).
 
@@ -89,11 +109,12 @@ def check_bootstrap_ci(function: Callable) -> None:
         CheckFailed: naming the case, the expected and returned intervals, and a hint.
     """
     check = Checker("08.1", "a bootstrap confidence interval by hand")
-    for label, scores, confidence in (
-        ("10 run scores, 95 %", _TEN_RUNS, 0.95),
-        ("8 skewed run scores, 90 %", _SKEWED, 0.90),
+    for label, scores, confidence, resamples in (
+        ("10 run scores, 95 %", _TEN_RUNS, 0.95, 10_000),
+        # the upper end of a skewed sample's interval is noisy: more resamples
+        ("8 skewed run scores, 90 %", _SKEWED, 0.90, 100_000),
     ):
-        got = call(check, label, function, scores.copy(), confidence, 10_000, 0)
+        got = call(check, label, function, scores.copy(), confidence, resamples, 0)
         pair = _pair(got)
         if pair is None:
             check.fail(
@@ -101,9 +122,8 @@ def check_bootstrap_ci(function: Callable) -> None:
                 f"expected two finite numbers (low, high), got {got!r}",
                 "return a tuple (low, high) of floats",
             )
-        expected = mean_ci(scores, confidence, 20_000, _CHECK_SEED, method="percentile")
-        spread = float(scores.std()) / math.sqrt(scores.size)
-        tolerance = _TOLERANCE * spread
+        expected = mean_ci(scores, confidence, 4 * resamples, _CHECK_SEED, method="percentile")
+        tolerance = _noise_tolerance(scores, confidence, resamples)
         close = (
             abs(pair[0] - expected.low) <= tolerance and abs(pair[1] - expected.high) <= tolerance
         )
