@@ -11,6 +11,8 @@ repos:
         entry: nbstripout --keep-id
         language: system
         files: \.ipynb$
+        # the site's executed lessons keep their outputs (python -m dqn_lessons site)
+        exclude: ^site/executed/
       - id: ruff-check
         name: ruff check
         entry: ruff check --force-exclude

@@ -15,8 +15,12 @@
 from __future__ import annotations
 
 import os
+import pathlib
+import time
 
 import pytest
+
+ROOT = pathlib.Path(__file__).parent
 
 os.environ["DQN_LESSONS_QUICK"] = "1"
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
@@ -43,6 +47,7 @@ def pytest_runtest_call(item):
     from dqn_lessons._execution import HeadlessClient
 
     executed = {}
+    started = time.perf_counter()
     original = NotebookRun.execute
     original_client = nb_run.NotebookClient
 
@@ -62,3 +67,23 @@ def pytest_runtest_call(item):
         outcome.force_exception(
             AssertionError(f"{item.name} ran but showed no figure (no image/png output)")
         )
+    elif outcome.excinfo is None and "nb" in executed:
+        keep_for_the_site(pathlib.Path(str(item.path)), executed["nb"], started)
+
+
+def keep_for_the_site(path: pathlib.Path, nb, started: float) -> None:
+    """Store a lesson nbmake executed without error in the site's quick cache, under its key
+    (tests/test_site.py then builds the site without executing the lessons again)."""
+    from dqn_lessons import site
+
+    if path.parent.resolve() != (ROOT / "notebooks").resolve():
+        return
+    key = site.execution_key(path, quick=True)
+    seconds = time.perf_counter() - started
+    site.store(nb, path, ROOT / site.QUICK_CACHE, key, seconds, "python -m pytest (nbmake)")
+
+
+def pytest_collection_modifyitems(config, items):
+    """The site test last: it reuses the lessons nbmake executed (keep_for_the_site)."""
+    last = [item for item in items if "test_site.py::test_the_site_builds" in item.nodeid]
+    items[:] = [item for item in items if item not in last] + last

@@ -179,6 +179,30 @@ def build_parser() -> argparse.ArgumentParser:
         default=Path("notebooks"),
         help="the teacher's edition's folder (default notebooks)",
     )
+    site = commands.add_parser(  # dqn_lessons/site.py
+        "site",
+        help="build the course site: every lesson executed (cached), rendered to HTML",
+        description="Execute every lesson (full budget unless --quick; an executed copy is "
+        "reused while the notebook, the package and the shipped results are unchanged), then "
+        "render the site with Sphinx and MyST-NB. Open OUT/html/index.html.",
+    )
+    site.add_argument(
+        "--out", type=Path, default=Path("_site"), help="the site's folder (default _site)"
+    )
+    site.add_argument(
+        "--src", type=Path, default=Path("notebooks"), help="the lessons (default notebooks)"
+    )
+    site.add_argument(
+        "--cache",
+        type=Path,
+        default=None,
+        help="executed lessons (default site/executed, or build/site-executions-quick with "
+        "--quick)",
+    )
+    site.add_argument("--quick", action="store_true", help="execute in quick mode (tiny budgets)")
+    site.add_argument(
+        "--force", action="store_true", help="execute every lesson again, even if unchanged"
+    )
     return parser
 
 
@@ -191,6 +215,10 @@ def main(argv: list[str] | None = None) -> int:
         return _report(args)
     if args.command == "verify":
         return _verify(args)
+    if args.command == "site":
+        from .site import site_command
+
+        return site_command(args, _command_line(argv))
     if args.command == "exercises":
         from .editions import exercises_command
 
