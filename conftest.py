@@ -10,17 +10,25 @@
 * Every notebook must show at least one figure. nbmake only reports cell errors, so after it
   executes a notebook we look at the executed copy: a notebook whose outputs hold no
   ``image/png`` fails (this catches, e.g., ``MPLBACKEND=Agg`` silently swallowing plots).
+* Every widget of a lesson is moved in the kernel nbmake executed it in: the code of
+  tests/widget_probe.py runs as one more cell after the lesson's (tests/test_widgets.py says
+  what it checks), so each lesson is executed once for both.
+* Each lesson nbmake executed without error is kept in the site's quick cache
+  (``keep_for_the_site``), where tests/test_site.py finds it instead of executing it again;
+  that test runs last.
 """
 
 from __future__ import annotations
 
 import os
 import pathlib
+import sys
 import time
 
 import pytest
 
 ROOT = pathlib.Path(__file__).parent
+sys.path.insert(0, str(ROOT / "tests"))  # the widget checks of tests/test_widgets.py
 
 os.environ["DQN_LESSONS_QUICK"] = "1"
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
@@ -36,17 +44,55 @@ def count_figures(nb) -> int:
     )
 
 
+def probing_client(probe_source: str | None, holder: dict):
+    """nbmake's client: :class:`HeadlessClient` that, when ``probe_source`` is given, runs it as
+    one more cell after the lesson's, in the same kernel, and hands that cell to ``holder``
+    (the lesson's notebook, which nbmake and the site see, does not keep it)."""
+    import nbformat
+    from nbclient.util import run_sync
+
+    from dqn_lessons._execution import HeadlessClient
+
+    class ProbingClient(HeadlessClient):
+        async def async_execute(self, reset_kc=False, **kwargs):
+            if probe_source is None:
+                return await super().async_execute(reset_kc=reset_kc, **kwargs)
+            probe = nbformat.v4.new_code_cell(probe_source)
+            self.nb.cells.append(probe)
+            holder["probe"] = probe
+            try:
+                return await super().async_execute(reset_kc=reset_kc, **kwargs)
+            finally:
+                self.nb.cells.remove(probe)
+
+        def execute(self, **kwargs):
+            # NotebookClient.execute is run_sync(NotebookClient.async_execute), bound to the
+            # base class's coroutine when nbclient defines it: route it through ours
+            return run_sync(self.async_execute)(**kwargs)
+
+        def _get_timeout(self, cell):
+            if cell is holder.get("probe"):
+                return PROBE_TIMEOUT  # every widget of the lesson, moved: one long cell
+            return super()._get_timeout(cell)
+
+    return ProbingClient
+
+
+PROBE_TIMEOUT = 900
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_call(item):
     if not getattr(item, "nbmake", False):
         yield
         return
+    import test_widgets  # tests/ is on sys.path (above)
     from nbmake import nb_run
     from nbmake.nb_run import NotebookRun
 
-    from dqn_lessons._execution import HeadlessClient
-
-    executed = {}
+    path = pathlib.Path(str(item.path))
+    probe_source = test_widgets.probe_source(path) if test_widgets.uses_widgets(path) else None
+    executed, holder = {}, {}
     started = time.perf_counter()
     original = NotebookRun.execute
     original_client = nb_run.NotebookClient
@@ -57,18 +103,42 @@ def pytest_runtest_call(item):
         return result
 
     NotebookRun.execute = execute_and_keep
-    nb_run.NotebookClient = HeadlessClient
+    nb_run.NotebookClient = probing_client(probe_source, holder)
     try:
         outcome = yield
     finally:
         NotebookRun.execute = original
         nb_run.NotebookClient = original_client
-    if outcome.excinfo is None and "nb" in executed and count_figures(executed["nb"]) == 0:
+    if outcome.excinfo is not None or "nb" not in executed:
+        mark_failed_for_the_site(path)
+        return
+    if count_figures(executed["nb"]) == 0:
         outcome.force_exception(
             AssertionError(f"{item.name} ran but showed no figure (no image/png output)")
         )
-    elif outcome.excinfo is None and "nb" in executed:
-        keep_for_the_site(pathlib.Path(str(item.path)), executed["nb"], started)
+        return
+    keep_for_the_site(path, executed["nb"], started)
+    if probe_source is not None:
+        try:
+            test_widgets.check_probe(path, holder.get("probe"), item.config)
+        except BaseException as error:  # a widget failed (or the known-problem xfail)
+            outcome.force_exception(error)
+
+
+def failed_marker(path: pathlib.Path) -> pathlib.Path:
+    """Where a lesson's failed execution is noted, under its key (tests/test_site.py stops
+    waiting for it)."""
+    from dqn_lessons import site
+
+    key = site.execution_key(path, quick=True)
+    return ROOT / site.QUICK_CACHE / f"{path.stem}.{key[:16]}.failed"
+
+
+def mark_failed_for_the_site(path: pathlib.Path) -> None:
+    if path.parent.resolve() == (ROOT / "notebooks").resolve():
+        marker = failed_marker(path)
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.write_text("nbmake: this lesson failed\n")
 
 
 def keep_for_the_site(path: pathlib.Path, nb, started: float) -> None:
@@ -79,11 +149,30 @@ def keep_for_the_site(path: pathlib.Path, nb, started: float) -> None:
     if path.parent.resolve() != (ROOT / "notebooks").resolve():
         return
     key = site.execution_key(path, quick=True)
+    failed_marker(path).unlink(missing_ok=True)
     seconds = time.perf_counter() - started
     site.store(nb, path, ROOT / site.QUICK_CACHE, key, seconds, "python -m pytest (nbmake)")
 
 
+LESSONS_RUN = pytest.StashKey[set]()
+
+
+@pytest.hookimpl(tryfirst=True)  # before pytest-xdist reads the groups
 def pytest_collection_modifyitems(config, items):
-    """The site test last: it reuses the lessons nbmake executed (keep_for_the_site)."""
-    last = [item for item in items if "test_site.py::test_the_site_builds" in item.nodeid]
-    items[:] = [item for item in items if item not in last] + last
+    """The lessons first, the site tests last (they reuse the lessons nbmake executed,
+    keep_for_the_site), and remember which lessons this session executes.
+
+    With pytest-xdist (``--dist loadgroup``), each test file is one group, run on one worker
+    (its module fixtures, a kernel or a server, are made once), except that the nine lessons
+    and tests/test_site.py form one group, ``lessons``: one worker executes the lessons in
+    order, then builds the site from them, while the other workers run everything else.
+    """
+    lessons = [item for item in items if getattr(item, "nbmake", False)]
+    site = [item for item in items if item.nodeid.startswith("tests/test_site.py")]
+    chosen = {id(item) for item in lessons + site}
+    middle = [item for item in items if id(item) not in chosen]
+    items[:] = lessons + middle + site
+    config.stash[LESSONS_RUN] = {pathlib.Path(str(item.path)).name for item in lessons}
+    for item in items:
+        group = "lessons" if id(item) in chosen else item.nodeid.split("::")[0]
+        item.add_marker(pytest.mark.xdist_group(group))

@@ -115,7 +115,7 @@ def execution_key(notebook: Path, quick: bool, root: Path = ROOT) -> str:
     digest.update(json.dumps(cells, ensure_ascii=False).encode())
     files = _tree_files(root / "dqn_lessons", (".py",))
     if reads_results(nb):  # lessons 08 and 09 read the shipped runs
-        files += _tree_files(root / "results", (".json", ".md"))
+        files += _tree_files(root / "results", (".json",))  # the runs, not their READMEs
     for path in files:
         if path.name == "site.py" and path.parent.name == "dqn_lessons":
             continue  # the site's own code does not change what a lesson computes

@@ -143,6 +143,7 @@ def test_bad_seeds(seeds, match):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)  # about two minutes alone; far longer beside the lessons on 2 cores
 def test_batched_plain_dqn_learns():
     config = replace(PAPER_CONFIGS["cl1"], episodes=10**6, max_steps=40_000)
     results = train_many(config, [0, 1], progress=False)

@@ -2,9 +2,10 @@
 opened page by page in headless Chromium.
 
 ``test_the_site_builds_and_every_page_opens`` builds the site from quick-mode executions. It
-reuses the executions nbmake made earlier in the same run (conftest.py stores each notebook
-nbmake executed without error into the quick cache under its key, and moves this test after the
-notebooks), so it executes only what is missing (when run alone: every lesson). Then every page
+reuses the executions nbmake made in the same run (conftest.py stores each notebook nbmake
+executed without error into the quick cache under its key, and runs the lessons first and this
+file last; under pytest-xdist it waits for lessons another worker is still executing), so it
+executes only what is missing (when run alone: every lesson whose code changed since). Then every page
 is served on 127.0.0.1 and opened in Chromium: each lesson is there with its title, every image
 loaded, the maths typeset by the local MathJax, no error output, no request that failed.
 """
@@ -17,6 +18,7 @@ import json
 import pathlib
 import shutil
 import threading
+import time
 
 import nbformat
 import pytest
@@ -31,6 +33,7 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 # MathJax 2's HTML-CSS output probes for its TeX web font (and an about:blank font) before it
 # settles on STIX-Web, the one font jupyter-server-mathjax ships; those probes fail by design.
 MATHJAX_PROBES = ("/_static/mathjax/fonts/HTML-CSS/TeX/", "about:blank")
+WAIT_SECONDS = 600  # for another worker's lessons (the longest takes about two minutes)
 
 
 def lesson(tmp_path, name="01_tiny.ipynb", cells=None) -> pathlib.Path:
@@ -132,14 +135,46 @@ def serve(folder: pathlib.Path):
     return server
 
 
+def wait_for_this_sessions_executions(config, seconds: float = WAIT_SECONDS) -> float:
+    """With pytest-xdist another worker may still be executing a lesson this session runs
+    (conftest.py's LESSONS_RUN): wait until each has its quick execution, or ``seconds``
+    passed (the site build then executes what is missing); a lesson whose nbmake run failed
+    fails this test at once. Lessons this session does not run are not waited for. The
+    seconds waited."""
+    from conftest import LESSONS_RUN, failed_marker
+
+    names = config.stash.get(LESSONS_RUN, set())
+    start = time.perf_counter()
+    missing = list(names)
+    while missing and time.perf_counter() - start < seconds:
+        failed = [name for name in missing if failed_marker(NOTEBOOKS / name).exists()]
+        assert not failed, f"nbmake failed on {failed}: the site is not built without them"
+        missing = [
+            name
+            for name in missing
+            if site.cached(
+                NOTEBOOKS / name,
+                ROOT / site.QUICK_CACHE,
+                site.execution_key(NOTEBOOKS / name, quick=True),
+            )
+            is None
+        ]
+        if missing:
+            time.sleep(5)
+    return time.perf_counter() - start
+
+
 @pytest.mark.browser
 @pytest.mark.slow
-def test_the_site_builds_and_every_page_opens(tmp_path):
+@pytest.mark.timeout(1800)  # run alone, it executes the nine lessons first (quick mode)
+def test_the_site_builds_and_every_page_opens(tmp_path, request):
     if CHROMIUM is None:
         pytest.skip("no chromium executable on PATH (Debian: apt-get install -y chromium)")
     from playwright.sync_api import sync_playwright
 
+    waited = wait_for_this_sessions_executions(request.config)
     report = site.build_site(out=tmp_path / "site", quick=True, log=print)
+    print(f"waited {waited:.0f} s for lessons other workers were executing")
     print(report.summary())
     names = [p.stem for p in site.lessons(NOTEBOOKS)]
     assert [e.path.stem for e in report.executions] == names

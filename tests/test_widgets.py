@@ -1,18 +1,21 @@
 """Every widget of every lesson, moved in a live kernel (nbmake only renders them).
 
-Each notebook that uses ipywidgets is executed once more in quick mode (conftest.py sets
-``DQN_LESSONS_QUICK=1``, which the kernel inherits) in a kernel we keep open. Then the code of
-tests/widget_probe.py runs in that kernel: every value widget wired to an ``interactive`` or
-with a callback of its own (``interactive_output``, ``observe``) is set to its minimum, a value
-between and its maximum (a dropdown: its options), and each assignment must run the callback
-without an exception, show a figure and show something different from the value before. Its
-response time is measured and reported; a move slower than a second is reported as a warning,
-not a failure (a timing target belongs in a benchmark, not in a test that flakes on a loaded
-machine) — set ``DQN_LESSONS_WIDGET_SECONDS`` to make a budget fail the test. Buttons are clicked only where their work
-is cheap in quick mode (``CLICK_BUTTONS``); elsewhere the test says it skipped them.
+Each lesson that uses ipywidgets is probed in the kernel nbmake executes it in: conftest.py
+runs the code of tests/widget_probe.py as one more cell after the lesson's (quick mode, which
+the kernel inherits from conftest.py), then :func:`check_probe` reads its report. Every value
+widget wired to an ``interactive`` or with a callback of its own (``interactive_output``,
+``observe``) is set to its minimum, a value between and its maximum (a dropdown: its options),
+and each assignment must run the callback without an exception, show a figure and show
+something different from the value before. A widget that fails fails the lesson's nbmake item,
+with the widget, the value and what went wrong. Response times are measured and reported; a
+move slower than a second is reported as a warning, not a failure (a timing target belongs in a
+benchmark, not in a test that flakes on a loaded machine) — set ``DQN_LESSONS_WIDGET_SECONDS``
+to make a budget fail. Buttons are clicked only where their work is cheap in quick mode
+(``CLICK_BUTTONS``); elsewhere the report says it skipped them.
 
-The measured times are written to ``widget_timings.json`` under the test's tmp_path and printed
-(``pytest -s`` or ``-rA`` shows them).
+The measured times are written to ``build/widget-timings/<lesson>.json`` and printed (``pytest
+-rA`` shows them). The tests in this file run the same probe and checks on small notebooks of
+their own: a failure there points at the harness, and they show that the checks can fail.
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ import nbformat
 import pytest
 
 from dqn_lessons._execution import HeadlessClient
+
+MARKER = "@@WIDGET_PROBE@@"  # the probe's report line (tests/widget_probe.py)
 
 ROOT = pathlib.Path(__file__).parent.parent
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
@@ -57,6 +62,23 @@ def uses_widgets(path: pathlib.Path) -> bool:
 WIDGET_NOTEBOOKS = [p for p in NOTEBOOKS if uses_widgets(p)]
 
 
+def probe_source(path: pathlib.Path) -> str:
+    """The cell that moves every widget of ``path`` (run after the lesson's cells)."""
+    click = path.name in CLICK_BUTTONS
+    return PROBE.read_text() + f"\nprobe(click_buttons={click!r}, budget={RESPONSE_SECONDS!r})\n"
+
+
+def report_of(probe_cell) -> dict:
+    """The probe's JSON report from its executed cell's outputs."""
+    assert probe_cell is not None and probe_cell.get("outputs") is not None, "the probe never ran"
+    text = "".join(o.get("text", "") for o in probe_cell.outputs if o.output_type == "stream")
+    errors = [o for o in probe_cell.outputs if o.output_type == "error"]
+    assert not errors, "\n".join("\n".join(o["traceback"]) for o in errors)
+    lines = [line for line in text.splitlines() if line.startswith(MARKER)]
+    assert lines, f"the probe printed no report:\n{text[-2000:]}"
+    return json.loads(lines[-1][len(MARKER) :])
+
+
 def run_probe(path: pathlib.Path, click_buttons: bool) -> tuple[dict, float]:
     """Execute ``path`` in a fresh kernel, then the probe in the same kernel; its report."""
     nb = nbformat.read(path, as_version=4)
@@ -80,12 +102,7 @@ def run_probe(path: pathlib.Path, click_buttons: bool) -> tuple[dict, float]:
         executed = time.perf_counter() - start
         nb.cells.append(probe_cell)
         client.execute_cell(probe_cell, len(nb.cells) - 1)
-    text = "".join(o.get("text", "") for o in probe_cell.outputs if o.output_type == "stream")
-    errors = [o for o in probe_cell.outputs if o.output_type == "error"]
-    assert not errors, "\n".join("\n".join(o["traceback"]) for o in errors)
-    lines = [line for line in text.splitlines() if line.startswith("@@WIDGET_PROBE@@")]
-    assert lines, f"the probe printed no report:\n{text[-2000:]}"
-    return json.loads(lines[-1][len("@@WIDGET_PROBE@@") :]), executed
+    return report_of(probe_cell), executed
 
 
 def problems_of(step: dict, budget: float | None) -> list[str]:
@@ -101,13 +118,19 @@ def problems_of(step: dict, budget: float | None) -> list[str]:
     return found
 
 
-@pytest.mark.parametrize("path", WIDGET_NOTEBOOKS, ids=lambda p: p.stem)
-def test_every_widget_answers(path, tmp_path):
-    report, executed = run_probe(path, click_buttons=path.name in CLICK_BUTTONS)
+def check_probe(path: pathlib.Path, probe_cell, config=None) -> None:
+    """Fail (AssertionError) if a widget of lesson ``path`` misbehaved in ``probe_cell``, the
+    probe cell conftest.py ran after the lesson's cells in nbmake's kernel; print every move's
+    time and write them to build/widget-timings/<lesson>.json."""
+    report = report_of(probe_cell)
+    check_report(path, report, ROOT / "build" / "widget-timings")
+
+
+def check_report(path: pathlib.Path, report: dict, timings: pathlib.Path) -> None:
     assert report["interactives"] or report["buttons"], (
         f"{path.name} imports ipywidgets but made no interactive and no button"
     )
-    failures, slow, lines = [], [], [f"{path.name}: executed in {executed:.0f} s"]
+    failures, slow, lines = [], [], [f"{path.name}: the widget probe"]
     for container in report["interactives"]:
         for widget in container["widgets"]:
             for step in widget["steps"]:
@@ -131,7 +154,8 @@ def test_every_widget_answers(path, tmp_path):
             failures += [f"{label} {problem}" for problem in problems_of(step, BUTTON_SECONDS)]
     if report["standalone"]:
         lines.append(f"  value widgets outside an interactive: {report['standalone']}")
-    (tmp_path / "widget_timings.json").write_text(json.dumps(report, indent=1))
+    timings.mkdir(parents=True, exist_ok=True)
+    (timings / f"{path.stem}.json").write_text(json.dumps(report, indent=1))
     print("\n".join(lines))
     if slow:
         warnings.warn(
@@ -148,3 +172,79 @@ def test_every_widget_answers(path, tmp_path):
             print(f"KNOWN_PROBLEMS[{path.stem!r}][{key!r}] did not occur: delete it if fixed")
     if seen:
         pytest.xfail("; ".join(known[key] for key in seen))
+
+
+# The lessons' widgets are checked inside each lesson's nbmake run (conftest.py runs the probe
+# after the lesson's cells). The tests below run the same probe and checks on notebooks of
+# their own, so that a failure here points at the harness, and show that it can fail.
+
+TINY_SETUP = """\
+%matplotlib inline
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+"""
+GOOD = """\
+def show(k=2):
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.plot(range(k + 1))
+    plt.show()
+
+widgets.interact(show, k=widgets.IntSlider(value=2, min=1, max=5, description="k"));
+"""
+BROKEN = """\
+def raises(k=2):
+    if k == 5:
+        raise ValueError("k = 5 is not handled")
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.plot(range(k + 1))
+    plt.show()
+
+def same(k=2):
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.plot([0, 1])
+    plt.show()
+
+widgets.interact(raises, k=widgets.IntSlider(value=2, min=1, max=5, description="k"))
+widgets.interact(same, k=widgets.IntSlider(value=2, min=1, max=5, description="k"));
+"""
+
+
+def tiny_notebook(tmp_path, name, source) -> pathlib.Path:
+    nb = nbformat.v4.new_notebook(
+        cells=[nbformat.v4.new_code_cell(TINY_SETUP), nbformat.v4.new_code_cell(source)]
+    )
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3"}
+    path = tmp_path / f"{name}.ipynb"
+    nbformat.write(nb, path)
+    return path
+
+
+def test_every_lesson_with_widgets_is_probed():
+    """conftest.py probes a lesson when it uses ipywidgets; most lessons do."""
+    assert len(WIDGET_NOTEBOOKS) >= 7, [p.name for p in WIDGET_NOTEBOOKS]
+    for path in WIDGET_NOTEBOOKS:
+        assert "probe(click_buttons=" in probe_source(path)
+
+
+def test_the_probe_passes_a_good_widget(tmp_path):
+    path = tiny_notebook(tmp_path, "good", GOOD)
+    report, _ = run_probe(path, click_buttons=False)
+    [container] = report["interactives"]
+    [widget] = container["widgets"]
+    assert [step["value"] for step in widget["steps"]] == [
+        "1",
+        "3",
+        "5",
+    ]  # as the report shows them
+    check_report(path, report, tmp_path / "timings")
+    assert (tmp_path / "timings" / "good.json").exists()
+
+
+def test_the_probe_fails_a_widget_that_raises_or_never_changes(tmp_path):
+    path = tiny_notebook(tmp_path, "broken", BROKEN)
+    report, _ = run_probe(path, click_buttons=False)
+    with pytest.raises(AssertionError) as failure:
+        check_report(path, report, tmp_path / "timings")
+    message = str(failure.value)
+    assert "raised" in message and "k = 5 is not handled" in message, message
+    assert "showed the same output as the value before" in message, message
