@@ -32,6 +32,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -276,12 +277,28 @@ def _is_progress_bar(models: list[dict]) -> bool:
     return any(k.endswith("ProgressModel") for k in kinds) and not _controls(models)
 
 
+_EXTERNAL_STYLESHEET = re.compile(r"<link\b[^>]*\bhref=[\"']?https?://[^>]*>", re.IGNORECASE)
+
+
+def _local_html(html) -> str:
+    """An HTML output without links to external stylesheets: matplotlib's animation player
+    (lesson 03) links Font Awesome 4 from a CDN for its buttons; the theme bundles Font
+    Awesome, which draws them, and the page loads nothing from the network.
+
+    >>> _local_html('<link rel="stylesheet" href="https://cdn.example/fa.css"><div>ok</div>')
+    '<div>ok</div>'
+    """
+    text = "".join(html) if isinstance(html, list) else html
+    return _EXTERNAL_STYLESHEET.sub("", text)
+
+
 def prepare_page(nb):
     """A copy of an executed notebook ready for a static page.
 
     Each widget view (which needs a live kernel) becomes a line naming the controls that move
     what follows it in a running notebook (a progress bar is dropped); the saved widget state
-    is dropped, so the page loads no widget library. Everything else (figures, text, tables) is kept as executed.
+    is dropped, so the page loads no widget library; HTML outputs lose their links to external
+    stylesheets (:func:`_local_html`). Everything else (figures, text, tables) is kept as executed.
     """
     nb = nbformat.from_dict(json.loads(json.dumps(nb)))
     widgets = nb.metadata.pop("widgets", {})
@@ -292,6 +309,8 @@ def prepare_page(nb):
         outputs = []
         for output in cell.get("outputs", []):
             data = output.get("data", {})
+            if "text/html" in data:
+                data["text/html"] = _local_html(data["text/html"])
             if WIDGET_VIEW not in data:
                 outputs.append(output)
                 continue

@@ -201,6 +201,16 @@ def test_the_site_builds_and_every_page_opens(tmp_path, request):
     assert not problems, "\n".join(problems)
 
 
+def lesson_title(path: pathlib.Path) -> str:
+    """The text of a lesson's first level-1 heading, as a page shows it."""
+    nb = nbformat.read(path, as_version=4)
+    for cell in nb.cells:
+        for line in cell.source.splitlines() if cell.cell_type == "markdown" else []:
+            if line.startswith("# "):
+                return line[2:].strip().replace("'", "\u2019").replace("`", "")
+    raise AssertionError(f"{path.name} has no level-1 heading")
+
+
 def check_page(browser, url: str, stem: str, shots: pathlib.Path) -> list[str]:
     page = browser.new_page(viewport={"width": 1200, "height": 900})
     failed = []
@@ -215,15 +225,17 @@ def check_page(browser, url: str, stem: str, shots: pathlib.Path) -> list[str]:
                 problems.append(f"index: {links} links to lessons, want the 9 lessons")
         else:
             title = page.locator("article h1").first.inner_text()
-            if not title.startswith(f"Lesson {stem[:2]}"):
-                problems.append(f"{stem}: the page's title is {title!r}")
+            expected = lesson_title(NOTEBOOKS / f"{stem}.ipynb")
+            if not title.startswith(expected):
+                problems.append(f"{stem}: the page's title is {title!r}, not {expected!r}")
             # MathJax has typeset every formula of the page (and none as an error)
             page.wait_for_function(
                 "() => window.MathJax && MathJax.isReady && MathJax.Hub.queue.pending === 0"
                 " && MathJax.Hub.queue.running === 0",
                 timeout=60_000,
             )
-            formulas = page.locator("span.math, div.math").count()
+            # Sphinx's math elements (MathJax adds span.math elements of its own inside)
+            formulas = page.locator("span.math.notranslate, div.math.notranslate").count()
             typeset = page.evaluate("MathJax.Hub.getAllJax().length")
             errors = page.locator(".MathJax_Error, merror").count()
             if formulas == 0 or typeset < formulas or errors:
