@@ -157,15 +157,15 @@ def keep_for_the_site(path: pathlib.Path, nb, started: float) -> None:
 LESSONS_RUN = pytest.StashKey[set]()
 
 
-@pytest.hookimpl(tryfirst=True)  # before pytest-xdist reads the groups
 def pytest_collection_modifyitems(config, items):
     """The lessons first, the site tests last (they reuse the lessons nbmake executed,
     keep_for_the_site), and remember which lessons this session executes.
 
-    With pytest-xdist (``--dist loadgroup``), each test file is one group, run on one worker
-    (its module fixtures, a kernel or a server, are made once), except that the nine lessons
-    and tests/test_site.py form one group, ``lessons``: one worker executes the lessons in
-    order, then builds the site from them, while the other workers run everything else.
+    With pytest-xdist (``--dist loadfile``) each test file, each lesson too, runs on one
+    worker; the site test then waits for lessons another worker is still executing
+    (tests/test_site.py). Keeping the lessons and the site test on one worker with
+    ``--dist loadgroup`` and ``xdist_group`` marks added here did not work (pytest 9.2,
+    pytest-xdist 3.8: the workers reported no groups), hence ``loadfile``.
     """
     lessons = [item for item in items if getattr(item, "nbmake", False)]
     site = [item for item in items if item.nodeid.startswith("tests/test_site.py")]
@@ -173,6 +173,3 @@ def pytest_collection_modifyitems(config, items):
     middle = [item for item in items if id(item) not in chosen]
     items[:] = lessons + middle + site
     config.stash[LESSONS_RUN] = {pathlib.Path(str(item.path)).name for item in lessons}
-    for item in items:
-        group = "lessons" if id(item) in chosen else item.nodeid.split("::")[0]
-        item.add_marker(pytest.mark.xdist_group(group))
