@@ -161,11 +161,11 @@ def pytest_collection_modifyitems(config, items):
     """The lessons first, the site tests last (they reuse the lessons nbmake executed,
     keep_for_the_site), and remember which lessons this session executes.
 
-    With pytest-xdist (``--dist loadfile``) each test file, each lesson too, runs on one
-    worker; the site test then waits for lessons another worker is still executing
-    (tests/test_site.py). Keeping the lessons and the site test on one worker with
-    ``--dist loadgroup`` and ``xdist_group`` marks added here did not work (pytest 9.2,
-    pytest-xdist 3.8: the workers reported no groups), hence ``loadfile``.
+    With pytest-xdist (``--dist load``) each test goes to the next free worker; the site test
+    then waits for lessons another worker is still executing (tests/test_site.py). Keeping
+    the lessons and the site test on one worker with ``--dist loadgroup`` and ``xdist_group``
+    marks added here did not work (pytest 9.2, pytest-xdist 3.8: the workers reported no
+    groups; ``bash .ci/run`` ran with it as plain ``load``: 1268 passed, 24 minutes of tests).
     """
     lessons = [item for item in items if getattr(item, "nbmake", False)]
     site = [item for item in items if item.nodeid.startswith("tests/test_site.py")]
