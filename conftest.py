@@ -165,7 +165,8 @@ def pytest_collection_modifyitems(config, items):
     then waits for lessons another worker is still executing (tests/test_site.py). Keeping
     the lessons and the site test on one worker with ``--dist loadgroup`` and ``xdist_group``
     marks added here did not work (pytest 9.2, pytest-xdist 3.8: the workers reported no
-    groups; ``bash .ci/run`` ran with it as plain ``load``: 1268 passed, 24 minutes of tests).
+    groups, so each test was a scope of its own; ``bash .ci/run`` passed so: 1268 tests in
+    24 minutes).
     """
     lessons = [item for item in items if getattr(item, "nbmake", False)]
     site = [item for item in items if item.nodeid.startswith("tests/test_site.py")]
