@@ -62,9 +62,10 @@ def uses_widgets(path: pathlib.Path) -> bool:
 WIDGET_NOTEBOOKS = [p for p in NOTEBOOKS if uses_widgets(p)]
 
 
-def probe_source(path: pathlib.Path) -> str:
-    """The cell that moves every widget of ``path`` (run after the lesson's cells)."""
-    click = path.name in CLICK_BUTTONS
+def probe_source(path: pathlib.Path, click_buttons: bool | None = None) -> str:
+    """The cell that moves every widget of ``path`` (run after the lesson's cells); buttons are
+    clicked for the lessons of ``CLICK_BUTTONS`` unless ``click_buttons`` says otherwise."""
+    click = path.name in CLICK_BUTTONS if click_buttons is None else click_buttons
     return PROBE.read_text() + f"\nprobe(click_buttons={click!r}, budget={RESPONSE_SECONDS!r})\n"
 
 
@@ -91,9 +92,7 @@ def run_probe(path: pathlib.Path, click_buttons: bool) -> tuple[dict, float]:
         startup_timeout=180,
         resources={"metadata": {"path": str(path.parent)}},
     )
-    source = PROBE.read_text() + (
-        f"\nprobe(click_buttons={click_buttons!r}, budget={RESPONSE_SECONDS!r})\n"
-    )
+    source = probe_source(path, click_buttons)
     probe_cell = nbformat.v4.new_code_cell(source)
     start = time.perf_counter()
     with client.setup_kernel():
