@@ -675,6 +675,7 @@ def _largest_remainder_shares(weights: np.ndarray, total: int) -> np.ndarray:
 
 _WEIGHTINGS = ("uniform", "normalised", "reciprocal")
 _DISTANCES_ON = ("transition", "state")
+_DISTANCE_SCALINGS = ("none", "standardised")
 
 
 class ClusterMemory:
@@ -698,6 +699,21 @@ class ClusterMemory:
     The shares are rounded by :func:`largest_remainder_shares`, so a batch always has exactly
     ``batch_size`` transitions; within a cluster the draws are uniform with replacement.
 
+    Raw Euclidean distances let the features with the largest spread decide (on CartPole the
+    velocities). ``distance_scaling="standardised"`` divides every feature by its running
+    standard deviation before measuring -- the simplest form of the paper's suggestion to
+    rescale the dimensions -- so that multiplying a feature by a constant changes nothing. The
+    statistics (Welford's online algorithm, float64, O(width) per ``add``) cover *every* vector
+    distances are measured on that was ever added -- the flattened transition or the state,
+    per ``distance_on`` -- evicted ones included: a running estimate of the feature spread of
+    the agent's experience, not of the current contents. Each ``add`` first updates them with
+    the new vector, then measures its distances ``sqrt(sum(((centre - vector) / scale) ** 2))``
+    with ``scale`` the population standard deviation (ddof=0) of each feature, or 1.0 where
+    that is 0 (after one add, or a constant feature) -- never a division by zero. The distance
+    weightings use the same scale on the state features (a state feature constant so far is
+    thus measured from the current state in its raw units). See :attr:`feature_mean` and
+    :attr:`feature_scale`. The default, ``"none"``, measures raw distances, as the paper does.
+
     Args:
         capacity: the total memory size (an int >= n_clusters).
         state_dim: the number of state features ``d`` (an int >= 1).
@@ -705,6 +721,8 @@ class ClusterMemory:
         weighting: ``"uniform"``, ``"normalised"`` or ``"reciprocal"``.
         distance_on: ``"transition"`` or ``"state"`` (what joining a cluster measures).
         seed: an int, a ``numpy.random.Generator`` or None.
+        distance_scaling: ``"none"`` (raw Euclidean distances, the paper) or
+            ``"standardised"`` (each feature divided by its running standard deviation).
 
     Example:
         >>> memory = ClusterMemory(capacity=8, state_dim=1, n_clusters=2, distance_on="state",
@@ -718,6 +736,19 @@ class ClusterMemory:
         True
         >>> memory.cluster_weights(state=[4.0]).round(3).tolist()  # 1/4 : 1/6
         [0.6, 0.4]
+
+        Feature 0 in thousandths: raw distances follow it, standardised ones do not care.
+
+        >>> def sizes(scaling, unit):
+        ...     memory = ClusterMemory(capacity=4, state_dim=2, n_clusters=2,
+        ...                            distance_on="state", distance_scaling=scaling)
+        ...     for x, y in [(0.0, 0.0), (1.0, 1.0), (0.4, 1.0)]:
+        ...         memory.add([x * unit, y], 0, 0.0, [x * unit, y], False)
+        ...     return memory.cluster_sizes.tolist()
+        >>> sizes("none", 1.0), sizes("none", 1000.0)  # (0.4, 1) joins (1, 1), then (0, 0)
+        ([1, 2], [2, 1])
+        >>> sizes("standardised", 1.0), sizes("standardised", 1000.0)
+        ([1, 2], [1, 2])
     """
 
     def __init__(
@@ -728,6 +759,7 @@ class ClusterMemory:
         weighting: str = "uniform",
         distance_on: str = "transition",
         seed: SeedLike = None,
+        distance_scaling: str = "none",
     ) -> None:
         capacity = _check_positive_int(capacity, "capacity")
         self.state_dim = _check_positive_int(state_dim, "state_dim")
@@ -736,8 +768,13 @@ class ClusterMemory:
             raise ValueError(f"weighting must be one of {_WEIGHTINGS}, got {weighting!r}")
         if distance_on not in _DISTANCES_ON:
             raise ValueError(f"distance_on must be one of {_DISTANCES_ON}, got {distance_on!r}")
+        if distance_scaling not in _DISTANCE_SCALINGS:
+            raise ValueError(
+                f"distance_scaling must be one of {_DISTANCE_SCALINGS}, got {distance_scaling!r}"
+            )
         self.weighting = weighting
         self.distance_on = distance_on
+        self.distance_scaling = distance_scaling
         self.cluster_capacity = capacity // self.n_clusters
         self.capacity = self.n_clusters * self.cluster_capacity
         self._rng = as_generator(seed)
@@ -750,6 +787,11 @@ class ClusterMemory:
         width = 2 * self.state_dim + 3 if distance_on == "transition" else self.state_dim
         self._vectors = np.zeros((self.capacity, width), dtype=np.float64)  # one per slot
         self._centre_vectors = np.zeros((self.n_clusters, width), dtype=np.float64)  # cached
+        # Running statistics of every vector added (Welford), kept for "standardised" only.
+        self._count = 0
+        self._mean = np.zeros(width, dtype=np.float64)
+        self._m2 = np.zeros(width, dtype=np.float64)  # sum of squared deviations from the mean
+        self._scale = np.ones(width, dtype=np.float64)  # what distances divide by
 
     def __len__(self) -> int:
         return int(self._sizes.sum())
@@ -787,6 +829,39 @@ class ClusterMemory:
         centres[opened] = self._storage.states[self._centre_slots()]
         return centres
 
+    @property
+    def feature_mean(self) -> np.ndarray:
+        """(width,) float64: the running mean of every vector distances were measured on.
+
+        ``width`` is ``2 * state_dim + 3`` for ``distance_on="transition"`` (the features of
+        ``(s, a, r, s', terminated)``) and ``state_dim`` for ``"state"``. With
+        ``distance_scaling="none"`` no statistics are kept and this is all zeros: together with
+        :attr:`feature_scale` (all ones) it describes the identity, the raw features. A copy.
+        """
+        return self._mean.copy()
+
+    @property
+    def feature_scale(self) -> np.ndarray:
+        """(width,) float64: what each feature is divided by before distances are measured.
+
+        With ``distance_scaling="standardised"``, the population standard deviation (ddof=0)
+        of each feature over every vector added so far, or 1.0 where that is 0 (nothing or one
+        vector added, a constant feature) or not finite (values so huge that their squares
+        overflow float64). With ``"none"``, all ones. The first ``state_dim`` entries scale the
+        distances of the ``"normalised"`` and ``"reciprocal"`` weightings. A copy.
+        """
+        return self._scale.copy()
+
+    def _update_feature_stats(self, vector: np.ndarray) -> None:
+        """Welford's online update of the mean and spread with one more ``vector``."""
+        self._count += 1
+        delta = vector - self._mean
+        self._mean += delta / self._count
+        self._m2 += delta * (vector - self._mean)
+        std = np.sqrt(self._m2 / self._count)
+        # NaN compares False: a non-finite spread falls back to 1.0 as well as a zero one.
+        self._scale = np.where((std > 0.0) & (std < math.inf), std, 1.0)
+
     def _centre_slots(self) -> np.ndarray:
         """(opened,) int64: the storage slot of every opened cluster's centre."""
         opened = np.arange(self._open)
@@ -806,12 +881,18 @@ class ClusterMemory:
         vector[:d] = s
         if self.distance_on == "transition":
             vector[d:] = (a, r, *s_next.tolist(), t)
+        standardised = self.distance_scaling == "standardised"
+        if standardised:  # the new vector counts in the scale it is measured with
+            self._update_feature_stats(vector)
         if self._open < self.n_clusters:  # the first transitions open one cluster each
             cluster = self._open
             self._open += 1
             self._centre_vectors[cluster] = vector
-        else:  # distances to all k centres in one expression, then the nearest
+        elif not standardised:  # distances to all k centres in one expression, then the nearest
             cluster = int(np.argmin(((self._centre_vectors - vector) ** 2).sum(axis=1)))
+        else:  # the same on standardised features
+            scaled = (self._centre_vectors - vector) / self._scale
+            cluster = int(np.argmin((scaled**2).sum(axis=1)))
         size, m = int(self._sizes[cluster]), self.cluster_capacity
         if size < m:  # room left: append after the newest (no eviction yet, so oldest is 0)
             position = size
@@ -849,7 +930,11 @@ class ClusterMemory:
             current = _check_state(state, self.state_dim, "state")
         # Each cached centre vector starts with the centre's state (float64, exactly as stored).
         centre_states = self._centre_vectors[: self._open, : self.state_dim]
-        distances = np.sqrt(((centre_states - current) ** 2).sum(axis=1))
+        if self.distance_scaling == "none":
+            distances = np.sqrt(((centre_states - current) ** 2).sum(axis=1))
+        else:  # the state part of the scale the vectors are standardised with
+            scaled = (centre_states - current) / self._scale[: self.state_dim]
+            distances = np.sqrt((scaled**2).sum(axis=1))
         if self.weighting == "normalised":
             return _normalised_weights(distances)
         return _reciprocal_weights(distances)

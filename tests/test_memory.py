@@ -43,6 +43,14 @@ FACTORIES = {
     "cluster_state_distance": lambda capacity, seed: ClusterMemory(
         capacity, STATE_DIM, n_clusters=min(3, capacity), distance_on="state", seed=seed
     ),
+    "cluster_standardised": lambda capacity, seed: ClusterMemory(
+        capacity,
+        STATE_DIM,
+        n_clusters=min(4, capacity),
+        weighting="normalised",
+        distance_scaling="standardised",
+        seed=seed,
+    ),
     "prioritized": lambda capacity, seed: PrioritizedMemory(
         capacity, STATE_DIM, beta_steps=5, seed=seed
     ),
@@ -194,6 +202,7 @@ def test_huge_but_finite_states_and_numpy_types_are_accepted(kind):
         (lambda: ClusterMemory(10, 4, 2.0), "n_clusters"),
         (lambda: ClusterMemory(10, 4, 2, weighting="inverse"), "weighting"),
         (lambda: ClusterMemory(10, 4, 2, distance_on="action"), "distance_on"),
+        (lambda: ClusterMemory(10, 4, 2, distance_scaling="zscore"), "distance_scaling"),
         (lambda: ReplayMemory(10, 4, seed=-1), "seed"),
         (lambda: PrioritizedMemory(0, 4), "capacity"),
         (lambda: PrioritizedMemory(10, 4.0), "state_dim"),
@@ -526,6 +535,252 @@ def test_cluster_reciprocal_sends_the_batch_to_a_centre_at_the_current_state():
     for x in [0.0, 5.0, 10.0]:
         normalised.add([x, x], 0, x, [x, x], False)
     np.testing.assert_allclose(normalised.cluster_weights([5.0, 5.0]), [0.25, 0.5, 0.25])
+
+
+# ClusterMemory(distance_scaling="standardised"): distances on features / their running std.
+
+# Multiples of 1/8 below 125 in size, times a power of two: every sum numpy's mean makes is
+# exact (a constant feature has std exactly 0, as in Welford's update), and the statistics are
+# well conditioned, so the online and the two-pass results agree to ~1e-11. (Floats with a tiny
+# spread around a large mean, e.g. a float64 reward 1 + 1e-16, are ill conditioned: there neither
+# algorithm is accurate to 1e-9, so they would test numpy's rounding, not the memory.)
+eighths = st.integers(-1000, 1000).map(lambda k: k / 8)
+transitions_strategy = st.lists(
+    st.tuples(
+        st.lists(eighths, min_size=2, max_size=2),
+        st.integers(0, 3),
+        eighths,
+        st.lists(eighths, min_size=2, max_size=2),
+        st.booleans(),
+    ),
+    min_size=1,
+    max_size=60,
+)
+
+
+def standardised(**kwargs) -> ClusterMemory:
+    return ClusterMemory(distance_scaling="standardised", **kwargs)
+
+
+def scale_of(vectors: np.ndarray) -> np.ndarray:
+    """The documented scale: numpy's population std of each feature, 1.0 where it is 0."""
+    std = np.asarray(vectors, dtype=np.float64).std(axis=0)
+    return np.where(std == 0.0, 1.0, std)
+
+
+@FEW
+@given(
+    transitions=transitions_strategy,
+    distance_on=st.sampled_from(["transition", "state"]),
+    power=st.integers(-20, 20),
+)
+def test_cluster_standardised_statistics_are_those_of_every_vector_added(
+    transitions, distance_on, power
+):
+    # Capacity 6 in 3 clusters of 2: most of the 60 additions are evicted, and still count.
+    memory = standardised(capacity=6, state_dim=2, n_clusters=3, distance_on=distance_on, seed=0)
+    reference = ReferenceClusters(6, 3, distance_on)
+    unit = 2.0**power
+    added = []
+    for s, a, r, s2, done in transitions:
+        transition = (
+            np.array(s, np.float32) * unit,
+            a,
+            r * unit,
+            np.array(s2, np.float32) * unit,
+            float(done),
+        )
+        memory.add(*transition)
+        added.append(reference.vector(transition))
+        vectors = np.array(added)
+        mean, scale = memory.feature_mean, memory.feature_scale
+        assert mean.dtype == scale.dtype == np.float64 and mean.shape == vectors.shape[1:]
+        want = vectors.mean(axis=0)
+        # a mean that cancels to 0 can only be compared with the size of the values
+        assert (np.abs(mean - want) <= 1e-9 * np.abs(want) + 1e-12 * np.abs(vectors).max(0)).all()
+        np.testing.assert_allclose(scale, scale_of(vectors), rtol=1e-9, atol=0)
+
+
+def test_cluster_standardised_scale_is_one_for_zero_spread_and_a_copy():
+    memory = standardised(capacity=8, state_dim=2, n_clusters=2, distance_on="state", seed=0)
+    assert memory.feature_scale.tolist() == [1.0, 1.0]  # nothing added yet
+    memory.add([3.0, 7.0], 0, 0.0, [3.0, 7.0], False)
+    assert memory.feature_scale.tolist() == [1.0, 1.0]  # one vector: no spread yet
+    assert memory.feature_mean.tolist() == [3.0, 7.0]
+    for x in [1.0, 5.0, 4.0]:
+        memory.add([x, 7.0], 0, 0.0, [x, 7.0], False)  # feature 1 stays constant
+    scale = memory.feature_scale
+    assert scale[1] == 1.0 and np.isclose(scale[0], np.std([3.0, 1.0, 5.0, 4.0]))
+    weights = memory.cluster_weights()  # uniform
+    assert np.isfinite(weights).all()
+    scale[:] = 0.0  # a copy: the memory is not changed
+    mean = memory.feature_mean
+    mean[:] = np.nan
+    assert memory.feature_scale[1] == 1.0 and np.isfinite(memory.feature_mean).all()
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    points=st.lists(st.tuples(*[st.integers(-3, 3)] * 3), min_size=1, max_size=50),
+    current=st.tuples(*[st.integers(-4, 4)] * 3),
+    feature=st.integers(0, 2),
+    power=st.integers(-3, 6),
+    capacity=st.integers(1, 16),
+    n_clusters=st.integers(1, 5),
+    distance_on=st.sampled_from(["transition", "state"]),
+    weighting=st.sampled_from(["uniform", "normalised", "reciprocal"]),
+)
+def test_cluster_standardised_ignores_the_unit_of_a_state_feature(
+    points, current, feature, power, capacity, n_clusters, distance_on, weighting
+):
+    # The defining property: state feature `feature` multiplied by c (in s, s' and the current
+    # state) changes no assignment and no weight. c is a power of two in [1/8, 64]: then the
+    # float32 storage and every float64 step of the update and the distances scale exactly, so
+    # the property holds bit for bit, exact ties included (integer points make many). A
+    # general c rounds differently at the 1e-7 level and could flip such a tie; the test below
+    # takes general c on points without ties.
+    n_clusters = min(n_clusters, capacity)
+    memories = []
+    for c in (1.0, 2.0**power):
+        unit = np.ones(3)
+        unit[feature] = c
+        memory = standardised(
+            capacity=capacity,
+            state_dim=3,
+            n_clusters=n_clusters,
+            weighting=weighting,
+            distance_on=distance_on,
+            seed=0,
+        )
+        for i, point in enumerate(points):
+            s = np.array(point, np.float64)
+            memory.add(s * unit, i % 2, float(i), np.roll(s, 1) * unit, i % 3 == 0)
+        memories.append((memory, np.array(current, np.float64) * unit))
+    (raw, raw_state), (scaled, scaled_state) = memories
+    assert raw.labels.tolist() == scaled.labels.tolist()
+    assert raw.cluster_sizes.tolist() == scaled.cluster_sizes.tolist()
+    assert stored_ids(raw) == stored_ids(scaled)  # the same transitions in the same clusters
+    # A feature constant in every state added has scale 1.0 (std 0), so a current state off
+    # that constant is measured in raw units on it: the weights can change with c then. Joining
+    # is unaffected: every added vector, centres included, has the same value there.
+    if len({point[feature] for point in points}) > 1:
+        np.testing.assert_allclose(
+            raw.cluster_weights(raw_state), scaled.cluster_weights(scaled_state), rtol=1e-12
+        )
+
+
+@pytest.mark.parametrize("c", [0.1, 3.7, 100.0])
+@pytest.mark.parametrize("distance_on", ["transition", "state"])
+def test_cluster_standardised_ignores_a_general_unit_on_cartpole_like_states(c, distance_on):
+    # Continuous random states: no two distances within rounding of each other, so a general
+    # c (not a power of two) keeps every assignment too, and the weights up to rounding.
+    runs = []
+    for unit in (1.0, c):
+        memory = standardised(
+            capacity=120,
+            state_dim=STATE_DIM,
+            n_clusters=6,
+            weighting="reciprocal",
+            distance_on=distance_on,
+            seed=0,
+        )
+        rng = np.random.default_rng(7)
+        spread = np.array([0.5, 2.0, 0.05, 3.0])  # velocities spread the most, as on CartPole
+        scale = np.array([1.0, unit, 1.0, 1.0])
+        for i in range(400):
+            s = rng.normal(size=STATE_DIM) * spread
+            s2 = s + rng.normal(size=STATE_DIM) * spread * 0.1
+            memory.add(s * scale, int(rng.integers(2)), float(i), s2 * scale, i % 50 == 49)
+        runs.append((memory, np.array([0.2, 1.0, 0.0, -1.0]) * spread * scale))
+    (raw, raw_state), (scaled, scaled_state) = runs
+    assert stored_ids(raw) == stored_ids(scaled)
+    assert raw.cluster_sizes.tolist() == scaled.cluster_sizes.tolist()
+    np.testing.assert_allclose(
+        raw.cluster_weights(raw_state), scaled.cluster_weights(scaled_state), rtol=1e-5
+    )
+    np.testing.assert_allclose(scaled.feature_scale[1] / raw.feature_scale[1], c, rtol=1e-5)
+
+
+def test_cluster_standardised_stops_a_high_spread_feature_deciding():
+    # Feature 1 (a velocity) spreads 50 times more than feature 0 (a position). The third state
+    # is 1 away from centre A in position and 20 in velocity, 0 and 30 from centre B.
+    centres, new = [[0.0, 0.0], [1.0, 50.0]], [1.0, 20.0]
+    memories = {}
+    for scaling in ("none", "standardised"):
+        memory = ClusterMemory(
+            8, 2, 2, weighting="reciprocal", distance_on="state", distance_scaling=scaling, seed=0
+        )
+        for s in [*centres, new]:
+            memory.add(s, 0, 0.0, s, False)
+        memories[scaling] = memory
+    # Raw: 20.02 to A against 30 to B, the velocity decides.
+    assert memories["none"].cluster_sizes.tolist() == [2, 1]
+    # Standardised by the stds (0.47, 20.5) of the three states: 2.33 to A, 1.46 to B.
+    scale = scale_of([*centres, new])
+    np.testing.assert_allclose(memories["standardised"].feature_scale, scale, rtol=1e-12)
+    distances = np.sqrt((((np.array(centres) - new) / scale) ** 2).sum(axis=1))
+    assert distances[1] < distances[0]
+    assert memories["standardised"].cluster_sizes.tolist() == [1, 2]
+    # The weights from the current state (1, 20): raw favours A, standardised B.
+    raw_weights = memories["none"].cluster_weights([1.0, 20.0])
+    np.testing.assert_allclose(raw_weights, reciprocal_weights([np.hypot(1, 20), 30.0]))
+    assert raw_weights[0] > raw_weights[1]
+    np.testing.assert_allclose(
+        memories["standardised"].cluster_weights([1.0, 20.0]), reciprocal_weights(distances)
+    )
+
+
+def test_cluster_standardised_measures_a_new_vector_with_the_scale_it_is_part_of():
+    memory = standardised(capacity=8, state_dim=2, n_clusters=2, distance_on="state", seed=0)
+    for s in [[0.0, 0.0], [1.0, 1.0], [0.1, 10.0]]:
+        memory.add(s, 0, 0.0, s, False)
+    # Measured with the spread of the first two states only (0.5, 0.5), (0.1, 10) would be
+    # nearer (1, 1); once it counts in the spread, feature 1's std is 4.5 and (0, 0) is nearer.
+    before = np.array([0.5, 0.5])
+    squared = (((np.array([[0.0, 0.0], [1.0, 1.0]]) - [0.1, 10.0]) / before) ** 2).sum(axis=1)
+    assert np.argmin(squared) == 1
+    assert memory.cluster_sizes.tolist() == [2, 1]
+
+
+@pytest.mark.parametrize("bad", ["zscore", "Standardised", None, 1])
+def test_cluster_bad_distance_scaling_names_the_allowed_values(bad):
+    message = rf"distance_scaling must be one of \('none', 'standardised'\), got {bad!r}"
+    with pytest.raises(ValueError, match=message):
+        ClusterMemory(10, STATE_DIM, 2, distance_scaling=bad)
+
+
+@pytest.mark.parametrize("weighting", ["uniform", "normalised", "reciprocal"])
+@pytest.mark.parametrize("distance_on", ["transition", "state"])
+def test_cluster_explicit_none_scaling_is_the_default_memory(weighting, distance_on):
+    memories = [
+        ClusterMemory(60, STATE_DIM, 5, weighting=weighting, distance_on=distance_on, seed=3),
+        ClusterMemory(
+            60,
+            STATE_DIM,
+            5,
+            weighting=weighting,
+            distance_on=distance_on,
+            seed=3,
+            distance_scaling="none",
+        ),
+    ]
+    assert [m.distance_scaling for m in memories] == ["none", "none"]
+    for memory in memories:
+        fill(memory, 250, seed=5)
+    default, explicit = memories
+    assert default.labels.tolist() == explicit.labels.tolist()
+    assert stored_ids(default) == stored_ids(explicit)
+    for name in ("states", "actions", "rewards", "next_states", "terminated"):
+        a, b = getattr(default._storage, name), getattr(explicit._storage, name)
+        assert a.tobytes() == b.tobytes()
+    current = np.array([0.3, -1.0, 0.2, 0.5], np.float32)
+    assert default.cluster_weights(current).tobytes() == explicit.cluster_weights(current).tobytes()
+    for _ in range(3):
+        for a, b in zip(default.sample(40, current), explicit.sample(40, current), strict=True):
+            assert a is b is None or a.tobytes() == b.tobytes()
+    width = 2 * STATE_DIM + 3 if distance_on == "transition" else STATE_DIM
+    assert default.feature_scale.tolist() == [1.0] * width  # no scaling: the raw features
+    assert default.feature_mean.tolist() == [0.0] * width
 
 
 # ----------------------------------------------------------------------------------------------
