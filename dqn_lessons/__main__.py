@@ -2,6 +2,7 @@
 (``--help`` for each).
 
     python -m dqn_lessons reproduce --seeds 10 --out results/paper      # the full grid
+    python -m dqn_lessons reproduce --suite beyond --seeds 10           # lesson 10's grid
     python -m dqn_lessons verify results/paper --sample 2               # re-run, compare
     python -m dqn_lessons report results/paper                          # table + figures
     python -m dqn_lessons train --config norm8 --seed 3                 # one run
@@ -16,7 +17,7 @@ import warnings
 from pathlib import Path
 
 from .config import PAPER_CONFIGS
-from .experiments import KNOWN_CONFIGS
+from .experiments import KNOWN_CONFIGS, SUITES
 
 
 def _command_line(argv: list[str]) -> str:
@@ -64,10 +65,17 @@ def build_parser() -> argparse.ArgumentParser:
         "episodes from ε ≤ ε_min + 0.01), one result file per run; finished runs are skipped.",
     )
     rep.add_argument(
+        "--suite",
+        choices=list(SUITES),
+        default="paper",
+        help="the default configs and folder: 'paper' (Table 1, results/paper) or 'beyond' "
+        "(lesson 10: Acrobot, MountainCar, LunarLander × 8 memories, results/beyond)",
+    )
+    rep.add_argument(
         "--configs",
         type=_config_names,
-        default=list(PAPER_CONFIGS),
-        help=f"configs, comma- or space-separated (default: Table 1's "
+        default=None,
+        help=f"configs, comma- or space-separated (default: the suite's; Table 1's are "
         f"{','.join(PAPER_CONFIGS)}; known: {','.join(KNOWN_CONFIGS)})",
     )
     rep.add_argument("--seeds", type=_positive, default=10, help="seeds 0 .. N-1 (default 10)")
@@ -75,8 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--out",
         type=Path,
-        default=Path("results/paper"),
-        help="results folder (default results/paper)",
+        default=None,
+        help="results folder (default results/<suite>)",
     )
     rep.add_argument(
         "--workers", type=_positive, default=None, help="worker processes (default: one per core)"
@@ -229,6 +237,10 @@ def main(argv: list[str] | None = None) -> int:
 def _reproduce(args, command: str) -> int:
     from .experiments import default_executor, git_state, present_runs, run_grid
 
+    if args.configs is None:
+        args.configs = SUITES[args.suite]
+    if args.out is None:
+        args.out = Path("results") / args.suite
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     total = len(args.configs) * len(seeds)
     present = present_runs(args.configs, seeds, args.out)
@@ -339,11 +351,14 @@ def _train_one(args, command: str) -> int:
     # the grid's engine, so that this run equals the grid's run of the same config and seed
     result = train_many(prepare(KNOWN_CONFIGS[args.config]), [args.seed], progress=True)[0]
     scored = result.scores[result.scoring_started :] if result.scoring_started >= 0 else []
+    window = result.config.score_last_episodes
     if len(scored) == 0:
         print(f"{args.config} seed {args.seed}: no scored episode within {result.steps} steps")
     else:
+        counted = scored[-window:] if window else scored
+        which = f"the last {len(counted)} of {len(scored)}" if window else f"{len(scored)}"
         print(
-            f"{args.config} seed {args.seed}: score {scored.mean():.1f} over {len(scored)} "
+            f"{args.config} seed {args.seed}: score {counted.mean():.1f} over {which} "
             f"scored episodes ({result.steps} steps, {result.seconds:.0f} s)"
         )
     if args.out is not None:

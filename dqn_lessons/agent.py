@@ -38,6 +38,7 @@ __all__ = [
     "bootstrap_targets",
     "target_network_values",
     "torch_threads",
+    "td_loss",
 ]
 
 
@@ -87,14 +88,33 @@ def bootstrap_targets(rewards, next_values, terminated, gamma: float):
     return rewards + gamma * (1.0 - terminated) * next_values
 
 
-def apply_gradient_step(learner, loss: torch.Tensor) -> None:
-    """Backward, one optimiser step, and the periodic copy into the target network.
+def td_loss(td_errors: torch.Tensor, kind: str) -> torch.Tensor:
+    """The elementwise loss of TD errors: ``"mse"`` δ², or ``"huber"`` (smooth L1, β = 1):
+    ½δ² where |δ| < 1, else |δ| − ½ (Stable-Baselines3's DQN). The caller averages it.
 
-    ``learner`` has ``optimizer``, ``online``, ``target`` (or None), ``target_update`` and
-    ``learning_steps`` — a :class:`DQNAgent` or the batched learner of ``train_many``.
+    >>> td_loss(torch.tensor([0.5, -3.0]), "huber").tolist()
+    [0.125, 2.5]
+    """
+    if kind == "mse":
+        return td_errors**2
+    if kind == "huber":
+        return torch.nn.functional.smooth_l1_loss(
+            td_errors, torch.zeros_like(td_errors), reduction="none", beta=1.0
+        )
+    raise ValueError(f"loss must be one of ('mse', 'huber'), got {kind!r}")
+
+
+def apply_gradient_step(learner, loss: torch.Tensor) -> None:
+    """Backward, gradient clipping (if set), one optimiser step, the periodic target copy.
+
+    ``learner`` has ``optimizer``, ``online``, ``target`` (or None), ``target_update``,
+    ``learning_steps``, ``max_grad_norm`` (or None) and ``clip_gradients()`` — a
+    :class:`DQNAgent` or the batched learner of ``train_many``.
     """
     learner.optimizer.zero_grad(set_to_none=True)
     loss.backward()
+    if learner.max_grad_norm is not None:
+        learner.clip_gradients()
     learner.optimizer.step()
     learner.learning_steps += 1
     if learner.target is not None and learner.learning_steps % learner.target_update == 0:
@@ -108,7 +128,7 @@ class DQNAgent:
         state_dim: observation size.
         n_actions: number of discrete actions.
         config: uses ``hidden_sizes``, ``init``, ``learning_rate``, ``gamma``,
-            ``target_update`` and ``double_dqn``.
+            ``target_update``, ``double_dqn``, ``loss`` and ``max_grad_norm``.
         rng: the run's generator; seeds the initial weights and the random actions.
 
     >>> from dqn_lessons.config import DQNConfig
@@ -134,6 +154,12 @@ class DQNAgent:
             self.target = copy.deepcopy(self.online).requires_grad_(False)
         self.learning_steps = 0
         self.last_td_errors: np.ndarray | None = None
+        self.loss = config.loss
+        self.max_grad_norm = config.max_grad_norm
+
+    def clip_gradients(self) -> None:
+        """Scale the gradient to L2 norm ``max_grad_norm`` if it is longer (as SB3's DQN)."""
+        torch.nn.utils.clip_grad_norm_(self.online.parameters(), self.max_grad_norm)
 
     def q_values(self, states: np.ndarray) -> np.ndarray:
         """Q-values of a batch ``(B, state_dim)`` (or one state) as a numpy array."""
@@ -148,10 +174,11 @@ class DQNAgent:
             return int(self.online(torch.from_numpy(state)).argmax())
 
     def learn(self, batch: Batch) -> float:
-        """One gradient step on ``batch``; returns the loss (mean squared TD error).
+        """One gradient step on ``batch``; returns the loss (the mean squared TD error, or the
+        mean Huber loss with ``config.loss="huber"``).
 
-        With importance-sampling ``batch.weights`` (prioritized replay) the squared errors are
-        weighted. The errors Q(s, a) − y (= −δ in the lessons' notation δ = y − Q(s, a); only
+        With importance-sampling ``batch.weights`` (prioritized replay) the per-transition
+        losses are weighted. The errors Q(s, a) − y (= −δ in the lessons' notation δ = y − Q(s, a); only
         their size matters) are kept in ``last_td_errors`` ((B,) float32) for
         ``PrioritizedMemory.update_priorities``.
         """
@@ -174,9 +201,9 @@ class DQNAgent:
         target = bootstrap_targets(rewards, next_value, terminated, self.gamma)
         td_errors = q.gather(1, actions).squeeze(1) - target
         if batch.weights is None:
-            loss = torch.mean(td_errors**2)
+            loss = torch.mean(td_loss(td_errors, self.loss))
         else:  # prioritized replay: importance-sampling weights correct the biased sampling
-            loss = torch.mean(torch.from_numpy(batch.weights) * td_errors**2)
+            loss = torch.mean(torch.from_numpy(batch.weights) * td_loss(td_errors, self.loss))
         self.last_td_errors = td_errors.detach().numpy()
         apply_gradient_step(self, loss)
         return float(loss.detach())

@@ -37,12 +37,11 @@ import torch
 from torch import nn
 from tqdm.auto import tqdm
 
-from .agent import DQNAgent, apply_gradient_step, target_network_values, torch_threads
+from .agent import DQNAgent, apply_gradient_step, target_network_values, td_loss, torch_threads
 from .config import DQNConfig
-from .envs import make_cartpole
 from .memory import Batch
 from .seeding import as_generator, check_seeds, child_seed
-from .train import EpisodeLog, TrainResult, build_exploration, build_memory
+from .train import EpisodeLog, TrainResult, build_exploration, build_memory, make_run_env
 
 __all__ = ["BatchedQNetwork", "SliceAdam", "train_many"]
 
@@ -172,6 +171,8 @@ class _BatchedLearner:
             )
         self.seed_learning_steps = np.zeros(len(agents), dtype=np.int64)
         self.gamma = float(config.gamma)
+        self.loss = config.loss
+        self.max_grad_norm = config.max_grad_norm
         self.target_update = int(config.target_update)
         self.double_dqn = bool(config.double_dqn)
         self.target = None
@@ -212,6 +213,17 @@ class _BatchedLearner:
                     "exp_avg_sq": state["exp_avg_sq"][index].clone(),
                 }
 
+    @torch.no_grad()
+    def clip_gradients(self) -> None:
+        """Clip each seed's gradient to L2 norm ``max_grad_norm``, as
+        ``torch.nn.utils.clip_grad_norm_`` does for one network: the norm is over all of that
+        seed's slices, and the scale ``min(1, max / (norm + 1e-6))`` applies to them only."""
+        grads = [p.grad for p in self.online.parameters()]
+        squares = torch.stack([(g * g).flatten(1).sum(dim=1) for g in grads]).sum(dim=0)
+        scale = (self.max_grad_norm / (squares.sqrt() + 1e-6)).clamp(max=1.0)
+        for g in grads:
+            g.mul_(scale.view((-1,) + (1,) * (g.dim() - 1)))
+
     def greedy(self, states: np.ndarray) -> np.ndarray:
         """(S, d) states → (S,) greedy actions."""
         with torch.inference_mode():
@@ -248,10 +260,10 @@ class _BatchedLearner:
             next_value = target_network_values(s2, self.online, self.target, self.double_dqn)
         target = r + self.gamma * not_done * next_value
         td_errors = q.gather(2, a).squeeze(2) - target
-        squared = td_errors**2
+        losses = td_loss(td_errors, self.loss)
         if batches[0].weights is not None:
-            squared = torch.from_numpy(np.stack([b.weights for b in batches])) * squared
-        per_seed = torch.mean(squared, dim=1)
+            losses = torch.from_numpy(np.stack([b.weights for b in batches])) * losses
+        per_seed = torch.mean(losses, dim=1)
         self.last_td_errors = td_errors.detach().numpy()
         if not self.per_seed_start:
             loss = per_seed.sum()  # each slice's gradient is its own seed's gradient
@@ -264,6 +276,8 @@ class _BatchedLearner:
         loss = (per_seed * mask).sum()  # a seed that is not learning yet gets no gradient
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
+        if self.max_grad_norm is not None:
+            self.clip_gradients()
         self.optimizer.step(mask)
         self.seed_learning_steps += mask.numpy()
         if self.target is not None:
@@ -283,7 +297,7 @@ class _Run:
     def __init__(self, config: DQNConfig):
         self.config = config
         self.rng = as_generator(config.seed)
-        self.env = make_cartpole(config.max_episode_steps, config.final_reward)
+        self.env = make_run_env(config)
         state_dim = self.env.observation_space.shape[0]
         self.agent = DQNAgent(state_dim, int(self.env.action_space.n), config, self.rng)
         self.memory = build_memory(config, state_dim, self.rng)
@@ -298,10 +312,13 @@ class _Run:
     def _new_episode(self) -> None:
         self.log.begin_episode(self.exploration.base_epsilon)
         self.steps_in_episode, self.loss_sum, self.loss_count, self.epsilon = 0, 0.0, 0, 1.0
+        self.episode_return = 0.0
 
     def end_episode(self) -> None:
-        self.exploration.end_episode(self.steps_in_episode)
-        self.log.end_episode(self.steps_in_episode, self.epsilon, self.loss_sum, self.loss_count)
+        config = self.config
+        score = self.steps_in_episode if config.scores_by_length else self.episode_return
+        self.exploration.end_episode(score)
+        self.log.end_episode(score, self.epsilon, self.loss_sum, self.loss_count)
         self.state, _ = self.env.reset()
         self._new_episode()
 
@@ -377,25 +394,29 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
             run.memory.add(run.state, action, reward, next_state, terminated)
             run.steps += 1
             run.steps_in_episode += 1
+            run.episode_return += float(reward)
             next_states.append(next_state)
             dones.append(terminated or truncated)
         total_steps += 1
-        # 4. sample and learn: one batched gradient step for every active seed
+        # 4. sample and learn: batched gradient steps for every active seed
         if learning.any() and total_steps % config.train_every == 0:
-            batches = [
-                run.memory.sample(config.batch_size, state=next_states[i] if wants_state else None)
-                if learning[i]
-                else _placeholder_batch(config.batch_size, states.shape[1])
-                for i, run in enumerate(active)
-            ]
-            losses = learner.learn(batches, learning)
-            for i, (run, loss) in enumerate(zip(active, losses.tolist(), strict=True)):
-                if not learning[i]:
-                    continue
-                run.loss_sum += loss
-                run.loss_count += 1
-                if prioritized:
-                    run.memory.update_priorities(batches[i].indices, learner.last_td_errors[i])
+            for _ in range(config.gradient_steps):
+                batches = [
+                    run.memory.sample(
+                        config.batch_size, state=next_states[i] if wants_state else None
+                    )
+                    if learning[i]
+                    else _placeholder_batch(config.batch_size, states.shape[1])
+                    for i, run in enumerate(active)
+                ]
+                losses = learner.learn(batches, learning)
+                for i, (run, loss) in enumerate(zip(active, losses.tolist(), strict=True)):
+                    if not learning[i]:
+                        continue
+                    run.loss_sum += loss
+                    run.loss_count += 1
+                    if prioritized:
+                        run.memory.update_priorities(batches[i].indices, learner.last_td_errors[i])
         # 5. episodes that ended; seeds that are done leave the stacked networks
         finished = []
         for i, run in enumerate(active):

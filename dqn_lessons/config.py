@@ -18,11 +18,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
+from .envs import ENVIRONMENTS
+
 __all__ = [
     "DQNConfig",
     "PAPER_CONFIGS",
     "PAPER_TEXT_CONFIGS",
     "BEYOND_CONFIGS",
+    "BEYOND_CARTPOLE_CONFIGS",
+    "BEYOND_MEMORIES",
+    "ZOO_SOURCE",
+    "zoo_config",
+    "ENVIRONMENTS",
     "MEMORIES",
     "WEIGHTINGS",
     "EXPLORATIONS",
@@ -32,11 +39,13 @@ __all__ = [
 MEMORIES = ("uniform", "quantile", "cluster", "prioritized")
 WEIGHTINGS = ("uniform", "normalised", "reciprocal")
 DISTANCES = ("transition", "state")
+DISTANCE_SCALINGS = ("none", "standardised")
 BINNINGS = ("rank", "width")
-EXPLORATIONS = ("epsilon", "modified")
+EXPLORATIONS = ("epsilon", "modified", "linear")
 EPSILON_MODES = ("linear", "geometric")
 EPSILON_RULES = ("text", "code")
 INITS = ("he_uniform", "torch_default")
+LOSSES = ("mse", "huber")
 
 
 @dataclass(frozen=True)
@@ -62,11 +71,23 @@ class DQNConfig:
     episodes are still recorded; ``TrainResult.scoring_started`` says where scoring began.
     None: every episode counts."""
 
-    max_episode_steps: int = 4000
-    """Time limit of one episode (the paper raised CartPole's 500 to 4000)."""
+    env_id: str = "CartPole-v1"
+    """The gymnasium task: ``"CartPole-v1"`` (the paper's, see :func:`~dqn_lessons.envs.make_env`),
+    ``"Acrobot-v1"``, ``"MountainCar-v0"`` or ``"LunarLander-v3"`` (lesson 10). On CartPole an
+    episode's score is its length (the paper's); on the others it is its return."""
 
-    final_reward: float = 0.0
-    """Reward of the terminating step (the paper: 0 instead of gymnasium's 1)."""
+    score_last_episodes: int | None = None
+    """If set, a run's score is the mean of its last this many scored episodes (lesson 10: 100,
+    the window of gymnasium's "solved" thresholds); None: of all its scored episodes (the
+    paper's protocol)."""
+
+    max_episode_steps: int = 4000
+    """Time limit of one episode (the paper raised CartPole's 500 to 4000; lesson 10's tasks
+    keep gymnasium's: Acrobot 500, MountainCar 200, LunarLander 1000)."""
+
+    final_reward: float | None = 0.0
+    """Reward of the terminating step (the paper: 0 instead of gymnasium's 1); None keeps the
+    environment's own reward."""
 
     memory: str = "uniform"
     """Replay memory: ``"uniform"`` (ReplayMemory), ``"quantile"``, ``"cluster"`` or
@@ -87,6 +108,11 @@ class DQNConfig:
     distance_on: str = "transition"
     """What a cluster memory measures distance on when adding: the whole transition
     (the paper and its code) or only the ``"state"``."""
+
+    distance_scaling: str = "none"
+    """Cluster memory: distances on the raw features (``"none"``, the paper) or on features
+    divided by their running standard deviation (``"standardised"``, so that no feature
+    decides by its units alone; lesson 10)."""
 
     quantile_binning: str = "rank"
     """Bins of a quantile memory: equal-count ``"rank"`` bins, or the paper's code's
@@ -109,7 +135,19 @@ class DQNConfig:
     instead waited until each of the k clusters held 1000/k)."""
 
     train_every: int = 1
-    """One gradient step every ``train_every`` environment steps (the paper: 1)."""
+    """Learn every ``train_every`` environment steps (the paper: 1; SB3's ``train_freq``)."""
+
+    gradient_steps: int = 1
+    """Gradient steps each time the agent learns, each on a fresh batch (the paper: 1; SB3's
+    ``gradient_steps``, where -1 means ``train_freq``)."""
+
+    loss: str = "mse"
+    """``"mse"``: the mean squared TD error (the paper's code); ``"huber"``: the smooth L1
+    loss of Stable-Baselines3's DQN (squared below 1, linear above)."""
+
+    max_grad_norm: float | None = None
+    """Clip each seed's gradient to this L2 norm before the Adam step (SB3's DQN: 10); None:
+    no clipping (the paper)."""
 
     gamma: float = 0.95
     """Discount factor γ of the Bellman target."""
@@ -124,7 +162,8 @@ class DQNConfig:
     """Weight initialisation: ``"he_uniform"`` (the paper's code) or ``"torch_default"``."""
 
     exploration: str = "epsilon"
-    """``"epsilon"`` (EpsilonGreedy) or ``"modified"`` (the paper's ModifiedEpsilonGreedy)."""
+    """``"epsilon"`` (EpsilonGreedy), ``"modified"`` (the paper's ModifiedEpsilonGreedy) or
+    ``"linear"`` (LinearEpsilonGreedy: SB3's linear fall over ``epsilon_decay_steps``)."""
 
     epsilon_start: float = 1.0
     """ε when learning begins."""
@@ -134,6 +173,10 @@ class DQNConfig:
 
     epsilon_decay: float = 0.001
     """Per learning step, ε ← max(ε_min, ε·(1 − decay))."""
+
+    epsilon_decay_steps: int = 10_000
+    """``"linear"`` exploration: learning steps over which ε falls from ``epsilon_start`` to
+    ``epsilon_min`` (SB3: ``exploration_fraction`` × the step budget)."""
 
     epsilon_max: float = 0.1
     """Ceiling of the modified schedule's rise (ignored by ``"epsilon"``)."""
@@ -174,11 +217,25 @@ class DQNConfig:
                     f"got {self.score_below_epsilon}: scoring would never begin"
                 )
         _check_int("max_episode_steps", self.max_episode_steps, 1)
+        if self.score_last_episodes is not None:
+            _check_int("score_last_episodes", self.score_last_episodes, 1)
         _check_int("memory_size", self.memory_size, 1)
         _check_int("batch_size", self.batch_size, 1)
         _check_int("n_clusters", self.n_clusters, 1, self.memory_size)
         _check_int("learning_starts", self.learning_starts, 1, self.memory_size)
         _check_int("train_every", self.train_every, 1)
+        _check_int("gradient_steps", self.gradient_steps, 1)
+        _check_int("epsilon_decay_steps", self.epsilon_decay_steps, 1)
+        _check_choice("env_id", self.env_id, ENVIRONMENTS)
+        _check_choice("loss", self.loss, LOSSES)
+        _check_choice("distance_scaling", self.distance_scaling, DISTANCE_SCALINGS)
+        if self.max_grad_norm is not None:
+            _check_float("max_grad_norm", self.max_grad_norm, 0.0, math.inf, low_open=True)
+        if self.distance_scaling != "none" and self.memory != "cluster":
+            raise ValueError(
+                f"distance_scaling={self.distance_scaling!r} needs memory='cluster', "
+                f"got memory={self.memory!r}"
+            )
         _check_int("per_beta_steps", self.per_beta_steps, 0)
         _check_float("per_alpha", self.per_alpha, 0.0, math.inf)
         _check_float("per_beta", self.per_beta, 0.0, 1.0)
@@ -215,7 +272,8 @@ class DQNConfig:
             )
         _check_float("gamma", self.gamma, 0.0, 1.0)
         _check_float("learning_rate", self.learning_rate, 0.0, math.inf, low_open=True)
-        _check_float("final_reward", self.final_reward, -math.inf, math.inf)
+        if self.final_reward is not None:
+            _check_float("final_reward", self.final_reward, -math.inf, math.inf)
         for name in ("epsilon_start", "epsilon_min", "epsilon_max"):
             _check_float(name, getattr(self, name), 0.0, 1.0)
         _check_float("epsilon_decay", self.epsilon_decay, 0.0, 1.0, high_open=True)
@@ -229,6 +287,11 @@ class DQNConfig:
             raise ValueError(
                 f"epsilon_max must be >= epsilon_min ({self.epsilon_min}), got {self.epsilon_max}"
             )
+
+    @property
+    def scores_by_length(self) -> bool:
+        """True if an episode's score is its length (the paper's CartPole), else its return."""
+        return self.env_id == "CartPole-v1"
 
     def describe(self) -> str:
         """One line per field that differs from the defaults (cl1)."""
@@ -322,3 +385,129 @@ BEYOND_CONFIGS: dict[str, DQNConfig] = {
     ),
 }
 """Lesson 09's configurations beyond the paper, under the same protocol and seeds."""
+
+
+# ----------------------------------------------------------------------------------------------
+# Lesson 10: beyond CartPole
+# ----------------------------------------------------------------------------------------------
+
+ZOO_SOURCE = (
+    "RL Baselines3 Zoo, hyperparams/dqn.yml (github.com/DLR-RM/rl-baselines3-zoo, "
+    "commit ce95481b), marked 'Tuned' there; with Stable-Baselines3 DQN's defaults"
+)
+"""Where lesson 10's settings come from."""
+
+_ZOO = {
+    # env id: (short name, Zoo values) — n_timesteps, learning_rate, batch_size, buffer_size,
+    # learning_starts, gamma, target_update_interval, train_freq, gradient_steps (-1: train_freq),
+    # exploration_fraction, exploration_final_eps; all three: net_arch [256, 256].
+    "Acrobot-v1": ("acrobot", 100_000, 6.3e-4, 128, 50_000, 0, 0.99, 250, 4, -1, 0.12, 0.1),
+    "MountainCar-v0": (
+        "mountaincar",
+        120_000,
+        4e-3,
+        128,
+        10_000,
+        1000,
+        0.98,
+        600,
+        16,
+        8,
+        0.2,
+        0.07,
+    ),
+    # The Zoo tuned LunarLander-v2; gymnasium 1.x has only v3 (the same task, bugs fixed).
+    "LunarLander-v3": ("lunarlander", 100_000, 6.3e-4, 128, 50_000, 0, 0.99, 250, 4, -1, 0.12, 0.1),
+}
+_TIME_LIMITS = {"Acrobot-v1": 500, "MountainCar-v0": 200, "LunarLander-v3": 1000}
+
+
+def zoo_config(env_id: str) -> DQNConfig:
+    """The uniform-memory DQN of ``env_id`` with the Zoo's tuned settings (:data:`ZOO_SOURCE`).
+
+    What SB3 does and how it maps onto :class:`DQNConfig` (the only departures are marked *):
+
+    * Huber loss, gradients clipped to norm 10, Adam, torch's default initialisation, γ, the
+      learning rate, the batch, the memory size, ``train_freq`` → ``train_every`` and
+      ``gradient_steps`` (-1 means one per collected step) as the Zoo gives them;
+    * the target network is copied every ``target_update_interval`` *environment* steps; here
+      it is counted in learning (gradient) steps, so the interval is converted: 250 env steps
+      at 4 gradient steps per 4 env steps = 250, MountainCar's 600 at 8 per 16 = 300;
+    * \\* learning starts once the memory holds ``max(learning_starts, batch_size)``
+      transitions (the Zoo's 0 would sample a batch of 128 from 4 transitions; here a seed
+      needs one full batch first);
+    * \\* ε is 1 until learning starts, then falls linearly to ``exploration_final_eps``,
+      reaching it at the same step as SB3's schedule (``exploration_fraction`` × the budget;
+      SB3's ε already falls a little during MountainCar's first 1000 random steps);
+    * the budget is the Zoo's ``n_timesteps`` (``max_steps``); an episode's score is its
+      return, and a run's score is the mean return of its last 100 episodes
+      (``score_last_episodes``); the time limit is gymnasium's.
+
+    >>> cfg = zoo_config("MountainCar-v0")
+    >>> cfg.name, cfg.max_steps, cfg.memory_size, cfg.train_every, cfg.gradient_steps
+    ('mountaincar_uniform', 120000, 10000, 16, 8)
+    >>> cfg.target_update, cfg.epsilon_decay_steps, cfg.epsilon_min, cfg.loss
+    (300, 23000, 0.07, 'huber')
+    """
+    if env_id not in _ZOO:
+        raise ValueError(f"env_id must be one of {tuple(_ZOO)}, got {env_id!r}")
+    short, budget, lr, batch, size, starts, gamma, target, freq, grad, fraction, final = _ZOO[
+        env_id
+    ]
+    grad = freq if grad == -1 else grad
+    starts = max(starts, batch)
+    return DQNConfig(
+        name=f"{short}_uniform",
+        env_id=env_id,
+        episodes=10**9,  # never the stopping rule: the step budget is
+        max_steps=budget,
+        score_last_episodes=100,
+        max_episode_steps=_TIME_LIMITS[env_id],
+        final_reward=None,
+        memory="uniform",
+        memory_size=size,
+        batch_size=batch,
+        learning_starts=starts,
+        train_every=freq,
+        gradient_steps=grad,
+        gamma=gamma,
+        learning_rate=lr,
+        hidden_sizes=(256, 256),
+        init="torch_default",
+        loss="huber",
+        max_grad_norm=10.0,
+        exploration="linear",
+        epsilon_start=1.0,
+        epsilon_min=final,
+        epsilon_decay_steps=round(fraction * budget) - starts,
+        target_update=target * grad // freq,
+        per_beta_steps=budget * grad // freq,
+    )
+
+
+BEYOND_MEMORIES: dict[str, dict] = {
+    "uniform": {},
+    "quant": {"memory": "quantile"},
+    "norm4": {"memory": "cluster", "n_clusters": 4, "weighting": "normalised"},
+    "norm8": {"memory": "cluster", "n_clusters": 8, "weighting": "normalised"},
+    "rec4": {"memory": "cluster", "n_clusters": 4, "weighting": "reciprocal"},
+    "rec8": {"memory": "cluster", "n_clusters": 8, "weighting": "reciprocal"},
+    "norm8_std": {
+        "memory": "cluster",
+        "n_clusters": 8,
+        "weighting": "normalised",
+        "distance_scaling": "standardised",
+    },
+    "per": {"memory": "prioritized"},
+}
+"""Lesson 10's memories: the only thing varied within an environment."""
+
+BEYOND_CARTPOLE_CONFIGS: dict[str, DQNConfig] = {
+    f"{zoo_config(env).name.split('_')[0]}_{memory}": replace(
+        zoo_config(env), name=f"{zoo_config(env).name.split('_')[0]}_{memory}", **changes
+    )
+    for env in _ZOO
+    for memory, changes in BEYOND_MEMORIES.items()
+}
+"""Lesson 10's grid: each of :data:`_ZOO`'s environments × each of :data:`BEYOND_MEMORIES`,
+named ``<task>_<memory>`` (``acrobot_uniform``, ``lunarlander_norm8_std``, …)."""

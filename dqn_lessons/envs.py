@@ -22,7 +22,10 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-__all__ = ["FinalRewardWrapper", "make_cartpole", "make_frozen_lake"]
+__all__ = ["ENVIRONMENTS", "FinalRewardWrapper", "make_cartpole", "make_env", "make_frozen_lake"]
+
+ENVIRONMENTS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
+"""The tasks a training run can use: the paper's CartPole and lesson 10's three."""
 
 
 class FinalRewardWrapper(gym.Wrapper):
@@ -70,6 +73,47 @@ def make_cartpole(
         raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
     env = gym.make("CartPole-v1", max_episode_steps=int(max_episode_steps), render_mode=render_mode)
     return FinalRewardWrapper(env, final_reward)
+
+
+def make_env(
+    env_id: str = "CartPole-v1",
+    max_episode_steps: int | None = None,
+    final_reward: float | None = None,
+    render_mode: str | None = None,
+) -> gym.Env:
+    """Any of the course's tasks, by gymnasium id (what a :class:`~dqn_lessons.DQNConfig` names).
+
+    Args:
+        env_id: one of :data:`ENVIRONMENTS`. ``"LunarLander-v3"`` needs ``box2d``
+            (``gymnasium[box2d]``, in the course's install).
+        max_episode_steps: the time limit (None: gymnasium's own, e.g. 200 for MountainCar).
+        final_reward: the reward of a terminating step (None: the environment's own reward).
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
+
+    ``make_env("CartPole-v1", 4000, 0.0)`` is :func:`make_cartpole`'s paper CartPole.
+
+    >>> env = make_env("MountainCar-v0")
+    >>> env.spec.max_episode_steps, env.observation_space.shape, int(env.action_space.n)
+    (200, (2,), 3)
+    """
+    if env_id not in ENVIRONMENTS:
+        raise ValueError(f"env_id must be one of {ENVIRONMENTS}, got {env_id!r}")
+    if max_episode_steps is not None and (
+        int(max_episode_steps) != max_episode_steps or max_episode_steps < 1
+    ):
+        raise ValueError(
+            f"max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}"
+        )
+    if render_mode not in (None, "rgb_array", "human"):
+        raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
+    kwargs = {} if max_episode_steps is None else {"max_episode_steps": int(max_episode_steps)}
+    try:
+        env = gym.make(env_id, render_mode=render_mode, **kwargs)
+    except gym.error.DependencyNotInstalled as error:
+        raise ValueError(
+            f"env_id={env_id!r} needs an extra package: pip install 'gymnasium[box2d]' ({error})"
+        ) from error
+    return env if final_reward is None else FinalRewardWrapper(env, final_reward)
 
 
 def make_frozen_lake(

@@ -43,10 +43,19 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from . import __version__
-from .config import BEYOND_CONFIGS, PAPER_CONFIGS, PAPER_TEXT_CONFIGS, DQNConfig
+from .config import (
+    BEYOND_CARTPOLE_CONFIGS,
+    BEYOND_CONFIGS,
+    PAPER_CONFIGS,
+    PAPER_TEXT_CONFIGS,
+    DQNConfig,
+)
 from .seeding import check_seeds
 
-KNOWN_CONFIGS = {**PAPER_CONFIGS, **PAPER_TEXT_CONFIGS, **BEYOND_CONFIGS}
+KNOWN_CONFIGS = {**PAPER_CONFIGS, **PAPER_TEXT_CONFIGS, **BEYOND_CONFIGS, **BEYOND_CARTPOLE_CONFIGS}
+
+SUITES = {"paper": list(PAPER_CONFIGS), "beyond": list(BEYOND_CARTPOLE_CONFIGS)}
+"""``reproduce --suite``: Table 1 of the paper (lesson 08), or lesson 10's tasks × memories."""
 """Every config the runner knows by name: Table 1's seven, the text's modE and lesson 09's."""
 
 __all__ = [
@@ -79,7 +88,13 @@ SCORING_MARGIN = 0.01
 
 
 def protocol_config(config: DQNConfig) -> DQNConfig:
-    """``config`` under lesson 08's protocol: 1000 scored episodes, scored from ε ≤ ε_min + 0.01."""
+    """``config`` under lesson 08's protocol: 1000 scored episodes, scored from ε ≤ ε_min + 0.01.
+
+    A lesson-10 config (another task than the paper's CartPole) carries its own protocol, the
+    tuned step budget (:func:`~dqn_lessons.config.zoo_config`), and is returned unchanged.
+    """
+    if not config.scores_by_length:
+        return config
     return replace(
         config,
         episodes=SCORED_EPISODES,
@@ -92,8 +107,17 @@ def quick_config(config: DQNConfig) -> DQNConfig:
     """The same protocol on a tiny budget (CI and quick mode): the same code path, in seconds.
 
     Learning starts after 200 transitions, ε decays 10× faster (so scoring begins after
-    ≈ 450 learning steps), and a run is 10 scored episodes, capped at 6000 steps.
+    ≈ 450 learning steps), and a run is 10 scored episodes, capped at 6000 steps. A lesson-10
+    config runs 1000 steps: learning from 200 transitions, ε at its floor after 400 more.
     """
+    if not config.scores_by_length:
+        return replace(
+            config,
+            learning_starts=max(200, config.batch_size),
+            epsilon_decay_steps=400,
+            max_steps=1000,
+            score_last_episodes=10 if config.score_last_episodes else None,
+        )
     return replace(
         protocol_config(config),
         learning_starts=200,
@@ -111,7 +135,8 @@ class Run:
         name: the config's name (``"cl1"``, ``"norm8"``, …).
         seed: the seed.
         config: the full :class:`~dqn_lessons.config.DQNConfig`.
-        scores: (episodes,) int64, every episode's score, scored or not.
+        scores: (episodes,) every episode's score, scored or not: int64 lengths on the
+            paper's CartPole, float64 returns on lesson 10's tasks.
         epsilons, losses: (episodes,) float64 (losses are NaN before learning started).
         steps: environment steps; seconds: wall time of its group of seeds until it finished.
         learning_started, scoring_started: episode indices (-1: never).
@@ -135,17 +160,19 @@ class Run:
 
     @property
     def scored(self) -> np.ndarray:
-        """(n,) int64: the scores of the scored episodes."""
+        """(n,): the scores of the scored episodes."""
         if self.scoring_started < 0:
             return self.scores[:0]
         return self.scores[self.scoring_started :]
 
     @property
     def score(self) -> float:
-        """The run's score: the mean of its scored episodes (ValueError if it has none)."""
+        """The run's score: the mean of its scored episodes, or of the last
+        ``config.score_last_episodes`` of them (ValueError if it has none)."""
         if self.scored.size == 0:
             raise ValueError(f"{self.name} seed {self.seed} has no scored episode")
-        return float(self.scored.mean())
+        window = self.config.score_last_episodes
+        return float(self.scored[-window:].mean() if window else self.scored.mean())
 
 
 class Results(dict):
@@ -290,6 +317,8 @@ def _array(record: dict, key: str, dtype) -> np.ndarray:
         raise ValueError(f"{key!r} must be a list")
     if dtype is np.float64:
         values = [math.nan if v is None else v for v in values]
+    elif any(isinstance(v, bool) or not isinstance(v, int) for v in values):
+        raise ValueError(f"{key!r} must be whole numbers (episode lengths)")
     return np.asarray(values, dtype=dtype)
 
 
@@ -301,7 +330,7 @@ def load_run(path: str | os.PathLike) -> Run:
         if not isinstance(record, dict) or record.get("format") != FORMAT:
             raise ValueError(f"not a {FORMAT} result (format={record.get('format')!r})")
         config = _config_from_dict(record["config"])
-        scores = _array(record, "scores", np.int64)
+        scores = _array(record, "scores", np.int64 if config.scores_by_length else np.float64)
         epsilons = _array(record, "epsilons", np.float64)
         losses = _array(record, "losses", np.float64)
         if not (scores.ndim == epsilons.ndim == losses.ndim == 1) or not (

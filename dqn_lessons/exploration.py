@@ -21,7 +21,11 @@ describe two different rules, and the class implements both (``rule=``):
   ``increment=0.1``), so it may overshoot ``maximum`` by one step; and at the end of a scored
   episode ε goes back to ``minimum``.
 
-Both follow the same protocol, called by the training loop:
+``LinearEpsilonGreedy`` is the schedule of Stable-Baselines3's DQN and the RL Baselines3 Zoo's
+tuned settings (lesson 10): ε falls in a straight line from ``start`` to ``minimum`` over
+``steps`` learning steps, then stays there.
+
+All follow the same protocol, called by the training loop:
 
 * ``step(steps_in_episode)`` once per *learning* step (every environment step once learning has
   begun) — returns the ε to use for this step, then advances the schedule;
@@ -36,7 +40,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["EpsilonGreedy", "ModifiedEpsilonGreedy"]
+__all__ = ["EpsilonGreedy", "LinearEpsilonGreedy", "ModifiedEpsilonGreedy"]
 
 MODES = ("linear", "geometric")
 RULES = ("text", "code")
@@ -99,6 +103,35 @@ class EpsilonGreedy:
 
     def end_episode(self, score: float) -> None:
         """Nothing to do for the plain schedule (kept for a common protocol)."""
+
+
+class LinearEpsilonGreedy(EpsilonGreedy):
+    """ε falls linearly from ``start`` to ``minimum`` over ``steps`` learning steps, then stays.
+
+    After ``t`` learning steps ε = start + min(1, t / steps) · (minimum − start): SB3's
+    ``get_linear_fn``, with ``steps`` = ``exploration_fraction`` × the run's step budget.
+
+    Args:
+        start: ε at the first learning step, in [0, 1].
+        minimum: the final ε, in [0, start].
+        steps: learning steps the fall takes, an int >= 1.
+
+    >>> eps = LinearEpsilonGreedy(start=1.0, minimum=0.1, steps=4)
+    >>> [round(eps.step(t), 3) for t in range(6)]
+    [1.0, 0.775, 0.55, 0.325, 0.1, 0.1]
+    """
+
+    def __init__(self, start: float = 1.0, minimum: float = 0.05, steps: int = 10_000):
+        super().__init__(start=start, minimum=minimum, decay=0.0)
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise ValueError(f"steps must be an int >= 1, got {steps!r}")
+        self.steps = steps
+        self.taken = 0
+
+    def _decay_base(self) -> None:
+        self.taken += 1
+        fraction = min(1.0, self.taken / self.steps)
+        self.epsilon = self.start + fraction * (self.minimum - self.start)
 
 
 class ModifiedEpsilonGreedy(EpsilonGreedy):

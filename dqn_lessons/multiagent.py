@@ -48,10 +48,16 @@ from tqdm.auto import tqdm
 
 from .agent import DQNAgent, torch_threads
 from .config import DQNConfig
-from .envs import make_cartpole
 from .plots.training import feature_coverage, memory_states
 from .seeding import as_generator, child_seed
-from .train import EpisodeLog, TrainResult, build_exploration, build_memory, stack_transitions
+from .train import (
+    EpisodeLog,
+    TrainResult,
+    build_exploration,
+    build_memory,
+    make_run_env,
+    stack_transitions,
+)
 
 __all__ = ["MEMORY_MODES", "agent_scores", "memory_coverage", "shared_memory_seed", "train_shared"]
 
@@ -141,6 +147,12 @@ def train_shared(
         raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
     if memory not in MEMORY_MODES:
         raise ValueError(f"memory must be one of {MEMORY_MODES}, got {memory!r}")
+    if not config.scores_by_length or config.gradient_steps != 1:
+        raise ValueError(
+            "config: train_shared runs the paper's CartPole with one gradient step per learning "
+            f"step (env_id='CartPole-v1', gradient_steps=1), got env_id={config.env_id!r}, "
+            f"gradient_steps={config.gradient_steps}"
+        )
     seeds = _check_seeds(seeds)
     with torch_threads(threads):
         return _train_shared(config, seeds, memory == "shared", progress, record_transitions)
@@ -150,7 +162,7 @@ def _train_shared(
     config: DQNConfig, seeds: list[int], shared: bool, progress: bool, record: bool
 ) -> list[TrainResult]:
     n_agents = len(seeds)
-    probe = make_cartpole(config.max_episode_steps, config.final_reward)
+    probe = make_run_env(config)
     state_dim, n_actions = probe.observation_space.shape[0], int(probe.action_space.n)
     probe.close()
     shared_memory = None
@@ -162,7 +174,7 @@ def _train_shared(
     for seed in seeds:  # the same order of draws as train(), so private mode reproduces it
         own = replace(config, seed=seed)
         rng = as_generator(seed)
-        env = make_cartpole(own.max_episode_steps, own.final_reward)
+        env = make_run_env(own)
         agent = DQNAgent(state_dim, n_actions, own, rng)
         agent_memory = shared_memory if shared else build_memory(own, state_dim, rng)
         exploration = build_exploration(own)

@@ -1,4 +1,4 @@
-"""The training loop of the course: one agent, one CartPole, one memory.
+"""The training loop of the course: one agent, one environment (the paper's CartPole), one memory.
 
 It reads like the algorithm of lesson 03 — act, step, store, sample, learn — and is the one
 loop every lesson uses; the memory and the exploration schedule are chosen by the config.
@@ -9,7 +9,8 @@ Rules (the paper's public code, github.com/kaoulis/clusteredDQN, ``ModEorQuantsA
   is learned; from then on, every environment step is a learning step: ε comes from the
   schedule (which decays per learning step) and one gradient step is taken every
   ``train_every`` environment steps;
-* the score of an episode is its length (steps); training stops after ``episodes`` completed
+* the score of an episode is its length (steps) on the paper's CartPole, its return on lesson
+  10's tasks (``DQNConfig.scores_by_length``); training stops after ``episodes`` completed
   episodes or ``max_steps`` environment steps, whichever comes first, and an episode cut short
   by ``max_steps`` is not counted; with ``score_below_epsilon`` set, only episodes that begin
   once the base ε is that low count toward ``episodes`` (lesson 08's protocol);
@@ -28,8 +29,8 @@ from tqdm.auto import tqdm
 
 from .agent import DQNAgent, torch_threads
 from .config import DQNConfig
-from .envs import make_cartpole
-from .exploration import EpsilonGreedy, ModifiedEpsilonGreedy
+from .envs import make_env
+from .exploration import EpsilonGreedy, LinearEpsilonGreedy, ModifiedEpsilonGreedy
 from .memory import ClusterMemory, PrioritizedMemory, QuantileMemory, ReplayMemory
 from .seeding import as_generator, child_seed
 
@@ -41,6 +42,7 @@ __all__ = [
     "build_memory",
     "build_exploration",
     "stack_transitions",
+    "make_run_env",
 ]
 
 
@@ -68,7 +70,8 @@ class TrainResult:
 
     Attributes:
         config: the run's configuration.
-        scores: ``(episodes,)`` int64, the length of each completed episode.
+        scores: ``(episodes,)`` the score of each completed episode: its length (int64) on
+            the paper's CartPole, its return (float64) elsewhere (``config.scores_by_length``).
         epsilons: ``(episodes,)`` float64, the ε of each episode's last step (1.0 before
             learning starts).
         losses: ``(episodes,)`` float64, the mean loss of the episode's learning steps
@@ -125,6 +128,7 @@ def build_memory(config: DQNConfig, state_dim: int, rng: np.random.Generator):
         n_clusters=config.n_clusters,
         weighting=config.weighting,
         distance_on=config.distance_on,
+        distance_scaling=config.distance_scaling,
         seed=rng,
     )
 
@@ -142,9 +146,18 @@ def build_exploration(config: DQNConfig) -> EpsilonGreedy:
             rule=config.epsilon_rule,
             scoring_margin=_scoring_margin(config),
         )
+    if config.exploration == "linear":
+        return LinearEpsilonGreedy(
+            start=config.epsilon_start, minimum=config.epsilon_min, steps=config.epsilon_decay_steps
+        )
     return EpsilonGreedy(
         start=config.epsilon_start, minimum=config.epsilon_min, decay=config.epsilon_decay
     )
+
+
+def make_run_env(config: DQNConfig):
+    """The environment a config trains on (the paper's CartPole unless ``env_id`` says otherwise)."""
+    return make_env(config.env_id, config.max_episode_steps, config.final_reward)
 
 
 def _scoring_margin(config: DQNConfig) -> float:
@@ -197,7 +210,7 @@ class EpisodeLog:
 
     def __init__(self, config: DQNConfig):
         self.config = config
-        self.scores: list[int] = []
+        self.scores: list[float] = []
         self.epsilons: list[float] = []
         self.losses: list[float] = []
         self.learning_started = -1
@@ -209,7 +222,7 @@ class EpisodeLog:
         if self.scoring_started < 0 and base_epsilon <= threshold:
             self.scoring_started = len(self.scores)
 
-    def end_episode(self, score: int, epsilon: float, loss_sum: float, loss_count: int) -> None:
+    def end_episode(self, score: float, epsilon: float, loss_sum: float, loss_count: int) -> None:
         """Record a finished episode: its score, last ε and mean loss."""
         if loss_count and self.learning_started < 0:
             self.learning_started = len(self.scores)
@@ -229,7 +242,9 @@ class EpisodeLog:
     def result(self, steps: int, seconds: float, agent, memory, transitions=None) -> TrainResult:
         return TrainResult(
             config=self.config,
-            scores=np.asarray(self.scores, dtype=np.int64),
+            scores=np.asarray(
+                self.scores, dtype=np.int64 if self.config.scores_by_length else np.float64
+            ),
             epsilons=np.asarray(self.epsilons, dtype=np.float64),
             losses=np.asarray(self.losses, dtype=np.float64),
             steps=steps,
@@ -244,7 +259,7 @@ class EpisodeLog:
 
 def _train(config: DQNConfig, progress: bool, record_transitions: bool) -> TrainResult:
     rng = as_generator(config.seed)
-    env = make_cartpole(config.max_episode_steps, config.final_reward)
+    env = make_run_env(config)
     state_dim = env.observation_space.shape[0]
     agent = DQNAgent(state_dim, int(env.action_space.n), config, rng)
     memory = build_memory(config, state_dim, rng)
@@ -262,7 +277,7 @@ def _train(config: DQNConfig, progress: bool, record_transitions: bool) -> Train
     state, _ = env.reset(seed=child_seed(rng))
     while not log.finished and total_steps < max_steps:
         log.begin_episode(exploration.base_epsilon)
-        steps_in_episode, loss_sum, loss_count, epsilon = 0, 0.0, 0, 1.0
+        steps_in_episode, episode_return, loss_sum, loss_count, epsilon = 0, 0.0, 0.0, 0, 1.0
         done = False
         while not done and total_steps < max_steps:
             learning = len(memory) >= config.learning_starts
@@ -278,20 +293,25 @@ def _train(config: DQNConfig, progress: bool, record_transitions: bool) -> Train
             memory.add(state, action, reward, next_state, terminated)
             total_steps += 1
             steps_in_episode += 1
-            # 4. sample and learn
+            episode_return += float(reward)
+            # 4. sample and learn (the paper: one gradient step at every step)
             if learning and total_steps % config.train_every == 0:
-                batch = memory.sample(config.batch_size, state=next_state if wants_state else None)
-                loss_sum += agent.learn(batch)
-                loss_count += 1
-                if prioritized:  # the new TD errors become the sampled transitions' priorities
-                    memory.update_priorities(batch.indices, agent.last_td_errors)
+                for _ in range(config.gradient_steps):
+                    batch = memory.sample(
+                        config.batch_size, state=next_state if wants_state else None
+                    )
+                    loss_sum += agent.learn(batch)
+                    loss_count += 1
+                    if prioritized:  # the new TD errors become the sampled transitions' priorities
+                        memory.update_priorities(batch.indices, agent.last_td_errors)
             state = next_state
             done = terminated or truncated
         if not done:
             break  # cut short by max_steps: not a real episode, not counted
         # 5. the episode is over
-        exploration.end_episode(steps_in_episode)
-        log.end_episode(steps_in_episode, epsilon, loss_sum, loss_count)
+        score = steps_in_episode if config.scores_by_length else episode_return
+        exploration.end_episode(score)
+        log.end_episode(score, epsilon, loss_sum, loss_count)
         state, _ = env.reset()
         bar.update(log.scored - bar.n)  # the bar counts scored episodes
         if progress and len(log.scores) % 10 == 0:

@@ -124,3 +124,53 @@ def test_importance_weights_weight_the_squared_errors():
     loss = agent.learn(batch._replace(weights=weights))
     assert loss == pytest.approx(float(expected.detach()), rel=1e-5)
     np.testing.assert_allclose(agent.last_td_errors, (q - y).detach().numpy(), rtol=1e-5)
+
+
+# -- Huber loss and gradient clipping (SB3's DQN, lesson 10) ------------------------------------
+
+from dqn_lessons.agent import td_loss  # noqa: E402
+
+
+def test_huber_loss_by_hand():
+    errors = torch.tensor([0.0, 0.5, -1.0, 3.0, -4.0])
+    np.testing.assert_allclose(td_loss(errors, "huber"), [0.0, 0.125, 0.5, 2.5, 3.5])
+    np.testing.assert_allclose(td_loss(errors, "mse"), [0.0, 0.25, 1.0, 9.0, 16.0])
+    with pytest.raises(ValueError, match="loss"):
+        td_loss(errors, "l1")
+
+
+def test_huber_agent_learns_on_the_huber_loss():
+    rng = np.random.default_rng(0)
+    batch = make_batch(rng)._replace(rewards=np.full(64, 30.0, dtype=np.float32))
+    config = DQNConfig(loss="huber")
+    agent = DQNAgent(4, 2, config, np.random.default_rng(1))
+    before = copy.deepcopy(agent.online)
+    loss = agent.learn(batch)
+    # recompute the loss the agent minimised from the network it started with
+    with torch.no_grad():
+        q = before(torch.from_numpy(batch.states)).gather(
+            1, torch.from_numpy(batch.actions)[:, None]
+        )[:, 0]
+        next_q = before(torch.from_numpy(batch.next_states)).max(dim=1).values
+        target = (
+            torch.from_numpy(batch.rewards)
+            + 0.95 * (1 - torch.from_numpy(batch.terminated)) * next_q
+        )
+        expected = torch.nn.functional.smooth_l1_loss(q, target).item()
+    assert loss == pytest.approx(expected, rel=1e-5)
+    assert loss < np.mean((agent.last_td_errors.astype(np.float64)) ** 2)  # errors > 1: linear
+
+
+def test_gradient_clipping_limits_the_step():
+    """With max_grad_norm the gradient that Adam sees is at most that long (plain SGD view:
+    check the clipped gradient itself through clip_gradients)."""
+    rng = np.random.default_rng(0)
+    batch = make_batch(rng)._replace(rewards=np.full(64, 1000.0, dtype=np.float32))
+    agent = DQNAgent(4, 2, DQNConfig(max_grad_norm=0.5), np.random.default_rng(1))
+    agent.online.zero_grad()
+    q = agent.online(torch.from_numpy(batch.states)).sum()
+    (q * 1000).backward()
+    unclipped = torch.sqrt(sum((p.grad**2).sum() for p in agent.online.parameters())).item()
+    agent.clip_gradients()
+    clipped = torch.sqrt(sum((p.grad**2).sum() for p in agent.online.parameters())).item()
+    assert unclipped > 0.5 and clipped == pytest.approx(0.5, rel=1e-4)

@@ -262,3 +262,55 @@ def test_slice_adam_leaves_masked_slices_untouched():
     assert (p[1] == 1).all() and (p[0] < 1).all()
     assert opt.steps.tolist() == [1.0, 0.0]
     assert (opt.exp_avg[0][1] == 0).all()
+
+
+# -- lesson 10's settings: Huber, clipping, several gradient steps, linear ε, other tasks -------
+
+from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS  # noqa: E402
+
+
+def small_zoo(name):
+    """A lesson-10 config shrunk to seconds: the same code paths (its task, the Huber loss,
+    clipping, train_every / gradient_steps, the linear ε), a small network and memory."""
+    return replace(
+        BEYOND_CARTPOLE_CONFIGS[name],
+        hidden_sizes=(32, 32),
+        memory_size=800,
+        batch_size=32,
+        learning_starts=200,
+        max_steps=700,
+        epsilon_decay_steps=200,
+        target_update=20,
+    )
+
+
+def test_batched_clipping_is_each_seeds_own_clipping():
+    config = DQNConfig(max_grad_norm=0.05, loss="huber")
+    seeds = range(3)
+    singles = [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in seeds]
+    learner = _BatchedLearner(
+        [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in seeds], config
+    )
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        batches = [random_batch(rng)._replace(rewards=np.full(64, 50.0, np.float32)) for _ in seeds]
+        expected = [agent.learn(b) for agent, b in zip(singles, batches, strict=True)]
+        np.testing.assert_allclose(learner.learn(batches), expected, rtol=1e-5)
+    for i, agent in enumerate(singles):
+        copy = DQNAgent(4, 2, config, np.random.default_rng(100))
+        learner.online.copy_into(i, copy.online)
+        for pa, pb in zip(agent.online.parameters(), copy.online.parameters(), strict=True):
+            torch.testing.assert_close(pa, pb, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "name", ["acrobot_uniform", "mountaincar_per", "lunarlander_norm8_std", "lunarlander_quant"]
+)
+def test_a_lesson_10_seed_alone_equals_the_seed_in_any_group(name):
+    config = small_zoo(name)
+    alone = train_many(config, [2], progress=False)[0]
+    assert alone.scores.dtype == np.float64 and len(alone.scores) > 0
+    together = train_many(config, [0, 2, 1], progress=False)[1]
+    np.testing.assert_array_equal(together.scores, alone.scores)
+    np.testing.assert_array_equal(together.epsilons, alone.epsilons)
+    np.testing.assert_array_equal(together.losses, alone.losses)

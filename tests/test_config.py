@@ -111,3 +111,90 @@ def test_bad_config_raises_naming_the_field(changes, name):
 def test_describe_lists_changes():
     assert "n_clusters = 8" in PAPER_CONFIGS["norm8"].describe()
     assert "defaults" in PAPER_CONFIGS["cl1"].describe()
+
+
+# -- lesson 10: the Zoo's tuned settings, and the new fields -----------------------------------
+
+from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS, BEYOND_MEMORIES, zoo_config  # noqa: E402
+
+
+@pytest.mark.parametrize(
+    "env_id, values",
+    [
+        # (memory, batch, lr, gamma, train_every, gradient_steps, target (learning steps),
+        #  ε floor, ε steps from the learning start, budget, learning start)
+        ("Acrobot-v1", (50_000, 128, 6.3e-4, 0.99, 4, 4, 250, 0.1, 12_000 - 128, 100_000, 128)),
+        (
+            "MountainCar-v0",
+            (10_000, 128, 4e-3, 0.98, 16, 8, 300, 0.07, 24_000 - 1000, 120_000, 1000),
+        ),
+        (
+            "LunarLander-v3",
+            (50_000, 128, 6.3e-4, 0.99, 4, 4, 250, 0.1, 12_000 - 128, 100_000, 128),
+        ),
+    ],
+)
+def test_zoo_config_is_the_zoos_tuned_dqn(env_id, values):
+    c = zoo_config(env_id)
+    assert (
+        c.memory_size,
+        c.batch_size,
+        c.learning_rate,
+        c.gamma,
+        c.train_every,
+        c.gradient_steps,
+        c.target_update,
+        c.epsilon_min,
+        c.epsilon_decay_steps,
+        c.max_steps,
+        c.learning_starts,
+    ) == values
+    assert (c.hidden_sizes, c.init, c.loss, c.max_grad_norm) == (
+        (256, 256),
+        "torch_default",
+        "huber",
+        10.0,
+    )
+    assert c.env_id == env_id and c.final_reward is None and not c.scores_by_length
+    assert c.exploration == "linear" and c.score_last_episodes == 100
+
+
+def test_beyond_cartpole_grid_varies_only_the_memory():
+    assert len(BEYOND_CARTPOLE_CONFIGS) == 3 * len(BEYOND_MEMORIES)
+    memory_fields = {"memory", "n_clusters", "weighting", "distance_scaling"}
+    for name, config in BEYOND_CARTPOLE_CONFIGS.items():
+        task, memory = name.split("_", 1)
+        assert config.name == name and memory in BEYOND_MEMORIES
+        base = next(
+            zoo_config(e)
+            for e in ("Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
+            if zoo_config(e).name.startswith(task + "_")
+        )
+        differing = {
+            f.name
+            for f in dataclasses.fields(config)
+            if getattr(config, f.name) != getattr(base, f.name)
+        }
+        assert differing <= memory_fields | {"name"}
+        # k clusters of the tuned memory size / k
+        assert config.memory_size == base.memory_size
+
+
+@pytest.mark.parametrize(
+    "changes, parameter",
+    [
+        ({"env_id": "Pong-v5"}, "env_id"),
+        ({"loss": "l1"}, "loss"),
+        ({"gradient_steps": 0}, "gradient_steps"),
+        ({"max_grad_norm": 0.0}, "max_grad_norm"),
+        ({"max_grad_norm": float("nan")}, "max_grad_norm"),
+        ({"exploration": "linear", "epsilon_decay_steps": 0}, "epsilon_decay_steps"),
+        ({"distance_scaling": "minmax"}, "distance_scaling"),
+        ({"distance_scaling": "standardised"}, "distance_scaling"),  # needs a cluster memory
+        ({"score_last_episodes": 0}, "score_last_episodes"),
+        ({"final_reward": float("inf")}, "final_reward"),
+    ],
+)
+def test_new_fields_reject_bad_values_by_name(changes, parameter):
+    with pytest.raises(ValueError, match=parameter):
+        DQNConfig(**changes)

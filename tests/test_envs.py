@@ -77,3 +77,54 @@ def test_frozen_lake_has_transition_table():
 def test_frozen_lake_bad_map():
     with pytest.raises(ValueError, match="map_name"):
         make_frozen_lake(map_name="3x3")
+
+
+# -- make_env: every task of the course ---------------------------------------------------------
+
+from dqn_lessons.envs import ENVIRONMENTS, make_env  # noqa: E402
+
+
+@pytest.mark.parametrize(
+    "env_id, limit, dims, actions",
+    [
+        ("CartPole-v1", 500, 4, 2),
+        ("Acrobot-v1", 500, 6, 3),
+        ("MountainCar-v0", 200, 2, 3),
+        ("LunarLander-v3", 1000, 8, 4),
+    ],
+)
+def test_make_env_builds_each_task_with_gymnasiums_limits(env_id, limit, dims, actions):
+    assert env_id in ENVIRONMENTS
+    env = make_env(env_id)
+    obs, _ = env.reset(seed=0)
+    assert env.spec.max_episode_steps == limit
+    assert obs.shape == (dims,) and int(env.action_space.n) == actions
+    env.close()
+
+
+def test_make_env_cartpole_is_the_papers_cartpole():
+    a, b = make_env("CartPole-v1", 4000, 0.0), make_cartpole()
+    a.reset(seed=3), b.reset(seed=3)
+    for step in range(200):
+        ra, rb = a.step(step % 2), b.step(step % 2)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        assert ra[1:4] == rb[1:4]
+        if ra[2] or ra[3]:
+            break
+    assert a.spec.max_episode_steps == 4000
+
+
+def test_make_env_keeps_the_tasks_own_reward_unless_asked():
+    env = make_env("MountainCar-v0", max_episode_steps=5)
+    env.reset(seed=0)
+    rewards = [env.step(1)[1] for _ in range(5)]
+    assert rewards == [-1.0] * 5  # MountainCar: -1 per step, truncated at the limit
+
+
+def test_make_env_rejects_bad_input_by_name():
+    with pytest.raises(ValueError, match="env_id"):
+        make_env("Pong-v5")
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        make_env("Acrobot-v1", max_episode_steps=0)
+    with pytest.raises(ValueError, match="render_mode"):
+        make_env("Acrobot-v1", render_mode="ansi")

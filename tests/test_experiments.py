@@ -158,3 +158,48 @@ def test_grid_runs_on_a_dask_cluster(tmp_path):
             ["quant"], [0], tmp_path, executor=client.get_executor(), progress=False, quick=True
         )
     assert load_run(paths[0]).name == "quant"
+
+
+# -- lesson 10's runs: returns as scores, their own protocol, the same files -------------------
+
+
+def test_a_lesson_10_config_keeps_its_own_protocol():
+    from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS
+
+    config = BEYOND_CARTPOLE_CONFIGS["acrobot_norm8"]
+    assert protocol_config(config) == config  # the tuned budget is the protocol
+    quick = quick_config(config)
+    assert quick.max_steps == 1000 and quick.n_clusters == 8 and quick.score_last_episodes == 10
+    assert quick.env_id == "Acrobot-v1" and quick.loss == "huber"
+
+
+def test_return_scores_round_trip_exactly_and_score_the_last_episodes(tmp_path):
+    from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS
+    from dqn_lessons.experiments import save_result
+    from dqn_lessons.train import train
+
+    config = replace(
+        quick_config(BEYOND_CARTPOLE_CONFIGS["lunarlander_uniform"]),
+        hidden_sizes=(16,),
+        batch_size=16,
+        memory_size=400,
+        score_last_episodes=3,
+    )
+    result = train(config, progress=False)
+    assert len(result.scores) > 3 and result.scores.dtype == np.float64
+    run = load_run(save_result(result, tmp_path, "pytest"))
+    np.testing.assert_array_equal(run.scores, result.scores)  # floats, bit for bit
+    assert run.score == pytest.approx(result.scores[-3:].mean())
+
+
+def test_a_float_score_in_a_cartpole_file_is_refused(tmp_path):
+    from dqn_lessons.experiments import save_result
+    from dqn_lessons.train import train
+
+    config = replace(quick_config(PAPER_CONFIGS["cl1"]), max_steps=300, learning_starts=64)
+    path = save_result(train(config, progress=False), tmp_path, "pytest")
+    record = json.loads(path.read_text())
+    record["scores"][0] += 0.5
+    path.write_text(json.dumps(record))
+    with pytest.raises(ValueError, match="whole numbers"):
+        load_run(path)

@@ -206,3 +206,39 @@ def test_code_rule_may_overshoot_the_maximum_by_one_step():
 def test_code_rule_bad_input(kwargs, name):
     with pytest.raises(ValueError, match=name):
         ModifiedEpsilonGreedy(**kwargs)
+
+
+# -- the linear schedule of SB3 and the Zoo (lesson 10) ------------------------------------------
+
+from dqn_lessons.exploration import LinearEpsilonGreedy  # noqa: E402
+
+
+def test_linear_schedule_by_hand():
+    """start 1, floor 0.2, 4 steps: 1 − 0.8·t/4 = 1, 0.8, 0.6, 0.4, then 0.2 for ever."""
+    eps = LinearEpsilonGreedy(start=1.0, minimum=0.2, steps=4)
+    values = [eps.step(t) for t in range(7)]
+    np.testing.assert_allclose(values, [1.0, 0.8, 0.6, 0.4, 0.2, 0.2, 0.2])
+    eps.end_episode(10.0)  # no effect on the schedule
+    assert eps.base_epsilon == pytest.approx(0.2)
+
+
+@given(
+    start=st.floats(0.0, 1.0),
+    fraction=st.floats(0.0, 1.0),
+    steps=st.integers(1, 50),
+    extra=st.integers(0, 50),
+)
+def test_linear_schedule_is_monotone_and_ends_at_the_floor(start, fraction, steps, extra):
+    minimum = start * fraction
+    eps = LinearEpsilonGreedy(start=start, minimum=minimum, steps=steps)
+    values = [eps.step(t) for t in range(steps + 1 + extra)]
+    assert values[0] == start
+    assert all(b <= a + 1e-12 for a, b in zip(values, values[1:], strict=False))
+    assert values[steps] == pytest.approx(minimum, abs=1e-12)
+    assert all(minimum - 1e-12 <= v <= start + 1e-12 for v in values)
+
+
+@pytest.mark.parametrize("steps", [0, -3, 2.5, True])
+def test_linear_schedule_rejects_bad_steps(steps):
+    with pytest.raises(ValueError, match="steps"):
+        LinearEpsilonGreedy(steps=steps)

@@ -128,3 +128,76 @@ def test_prioritized_replay_updates_priorities_from_td_errors():
     # new transitions enter at the max priority; learned ones carry (|δ| + ε)^α: they differ
     assert len(np.unique(np.round(priorities, 6))) > 10
     assert memory.beta > BEYOND_CONFIGS["per"].per_beta
+
+
+# -- lesson 10's tasks through the same loop --------------------------------------------------
+
+from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS  # noqa: E402
+from dqn_lessons.envs import make_env  # noqa: E402
+
+
+def small_zoo(name, **changes):
+    return replace(
+        BEYOND_CARTPOLE_CONFIGS[name],
+        hidden_sizes=(32, 32),
+        memory_size=800,
+        batch_size=32,
+        learning_starts=200,
+        max_steps=700,
+        epsilon_decay_steps=200,
+        target_update=20,
+        **changes,
+    )
+
+
+@pytest.mark.parametrize("name", ["acrobot_uniform", "mountaincar_uniform", "lunarlander_uniform"])
+def test_each_task_trains_and_scores_by_return(name):
+    config = small_zoo(name)
+    result = train(config, progress=False, record_transitions=True)
+    assert result.scores.dtype == np.float64 and len(result.scores) >= 1
+    # an episode's score is the sum of its rewards: replay the recorded rewards episode by episode
+    t = result.transitions
+    env = make_env(config.env_id, config.max_episode_steps)
+    ends = np.flatnonzero(t.terminated | _truncations(t, env.spec.max_episode_steps))
+    returns, start = [], 0
+    for end in ends[: len(result.scores)]:
+        returns.append(float(t.rewards[start : end + 1].astype(np.float64).sum()))
+        start = end + 1
+    np.testing.assert_allclose(result.scores, returns, rtol=1e-5)
+    assert result.epsilons[-1] == pytest.approx(config.epsilon_min)  # the linear fall ended
+
+
+def _truncations(t, limit):
+    """Where an episode hit its time limit: each episode's step count reaching ``limit``."""
+    out = np.zeros(len(t.terminated), dtype=bool)
+    count = 0
+    for i, done in enumerate(t.terminated):
+        count += 1
+        if done:
+            count = 0
+        elif count == limit:
+            out[i], count = True, 0
+    return out
+
+
+def test_gradient_steps_per_training_event():
+    """train_every 4, gradient_steps 4: four gradient steps at every fourth learning step."""
+    config = small_zoo("acrobot_uniform")
+    result = train(config, progress=False)
+    starts, budget = config.learning_starts, config.max_steps
+    events = sum(1 for t in range(starts + 1, budget + 1) if t % config.train_every == 0)
+    assert result.agent.learning_steps == config.gradient_steps * events
+    one = train(replace(config, gradient_steps=1), progress=False)
+    assert one.agent.learning_steps == events
+
+
+def test_train_and_train_many_agree_on_a_lesson_10_task():
+    from dqn_lessons.batched import train_many
+
+    config = small_zoo("lunarlander_norm8_std")
+    single = train(config, progress=False)
+    batched = train_many(config, [config.seed], progress=False)[0]
+    # the same draws in the same order: the episodes before learning starts are identical
+    assert single.learning_started >= 1
+    n = single.learning_started
+    np.testing.assert_array_equal(single.scores[:n], batched.scores[:n])
