@@ -34,11 +34,19 @@ def _order(results: Results) -> list[str]:
 
 def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "cl1") -> str:
     """Write ``table.md`` and the figures of :data:`FIGURES` (those the runs allow) to
-    ``out_dir``; return the table.
+    ``out_dir``; return the table. Lesson 10's runs (other tasks than CartPole) get
+    :func:`dqn_lessons.tasks.write_tasks_report` instead (``baseline`` is then each task's
+    uniform memory).
 
     Raises:
         ValueError: if ``baseline`` has no runs, or a run has no scored episode.
     """
+    if results and not any(
+        run.config.scores_by_length for runs in results.values() for run in runs
+    ):
+        from .tasks import write_tasks_report  # lesson 10's runs: one table per task
+
+        return write_tasks_report(results, out_dir)
     if baseline not in results:
         raise ValueError(f"baseline {baseline!r} has no runs; configs: {', '.join(results)}")
     out_dir = Path(out_dir)

@@ -1,0 +1,209 @@
+"""Lesson 10's study: the memories of the paper on three other control tasks.
+
+Each task of :data:`TASKS` is trained with the RL Baselines3 Zoo's tuned DQN
+(:func:`~dqn_lessons.config.zoo_config`), and only the replay memory changes
+(:data:`~dqn_lessons.config.BEYOND_MEMORIES`). A run's score is the mean return of its last
+100 episodes. Scores of different tasks are not comparable as they are (Acrobot's best is
+about −60, LunarLander's above 200), so the summary puts them on one scale:
+
+.. math::  \\text{normalised} = \\frac{\\text{score} - \\text{random}}{\\text{solved} - \\text{random}}
+
+0 is a uniformly random policy (measured here: :func:`random_policy_score`), 1 is
+gymnasium's ``reward_threshold`` for the task — the score at which it counts as "solved".
+
+:func:`summarise_tasks` gives, per task, the rows of :func:`dqn_lessons.stats.summarise`
+(bootstrap CIs of the mean and IQM, the difference to the uniform memory, the probability of
+improvement); :func:`write_tasks_report` writes them as ``table.md`` with the summary figure
+(``python -m dqn_lessons report results/beyond``).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from .config import BEYOND_MEMORIES, ZOO_SOURCE
+from .envs import make_env
+from .seeding import as_generator, child_seed
+from .stats import COLLAPSED, Row, format_table, summarise
+
+__all__ = [
+    "TASKS",
+    "Task",
+    "normalise",
+    "random_policy_score",
+    "split_name",
+    "summarise_tasks",
+    "write_tasks_report",
+]
+
+
+@dataclass(frozen=True)
+class Task:
+    """One task of lesson 10."""
+
+    short: str
+    """The prefix of its config names (``acrobot`` in ``acrobot_norm8``)."""
+    env_id: str
+    """Its gymnasium id."""
+    rare: str
+    """The rare, informative experience a diverse memory might keep (lesson 10's question)."""
+
+    @property
+    def solved(self) -> float:
+        """gymnasium's ``reward_threshold``: the score at which the task counts as solved."""
+        return float(gym.spec(self.env_id).reward_threshold)
+
+
+TASKS: dict[str, Task] = {
+    "acrobot": Task(
+        "acrobot", "Acrobot-v1", "the few swings that lift the tip above the bar (reward 0)"
+    ),
+    "mountaincar": Task(
+        "mountaincar", "MountainCar-v0", "the rare episodes that reach the flag on the hill"
+    ),
+    "lunarlander": Task(
+        "lunarlander", "LunarLander-v3", "the landings (+100) among many crashes (−100)"
+    ),
+}
+"""Lesson 10's tasks, by the prefix of their config names."""
+
+
+def split_name(name: str) -> tuple[str, str]:
+    """``"lunarlander_norm8_std"`` → ``("lunarlander", "norm8_std")``.
+
+    Raises:
+        ValueError: for a name that is not ``<task>_<memory>`` of lesson 10.
+    """
+    task, _, memory = name.partition("_")
+    if task not in TASKS or memory not in BEYOND_MEMORIES:
+        raise ValueError(
+            f"name must be <task>_<memory> with task in {tuple(TASKS)} and memory in "
+            f"{tuple(BEYOND_MEMORIES)}, got {name!r}"
+        )
+    return task, memory
+
+
+@functools.cache
+def random_policy_score(env_id: str, episodes: int = 100, seed: int = 0) -> float:
+    """Mean return of a uniformly random policy over ``episodes`` seeded episodes.
+
+    The zero of the normalised score. Seeded, so the same every time (Acrobot ≈ −499,
+    MountainCar −200, LunarLander ≈ −180).
+    """
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    rng = as_generator(seed)
+    env = make_env(env_id)
+    env.reset(seed=child_seed(rng))
+    env.action_space.seed(child_seed(rng))
+    returns = []
+    for _ in range(episodes):
+        total, done = 0.0, False
+        while not done:
+            _, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+        env.reset()
+    env.close()
+    return float(np.mean(returns))
+
+
+def normalise(score, task: str):
+    """``score`` (a number or an array) on the 0 = random, 1 = solved scale of ``task``.
+
+    >>> float(normalise(-200.0, "mountaincar")), float(normalise(-110.0, "mountaincar"))
+    (0.0, 1.0)
+    """
+    if task not in TASKS:
+        raise ValueError(f"task must be one of {tuple(TASKS)}, got {task!r}")
+    zero, one = random_policy_score(TASKS[task].env_id), TASKS[task].solved
+    return (np.asarray(score, dtype=np.float64) - zero) / (one - zero)
+
+
+def summarise_tasks(
+    run_scores: Mapping[str, np.ndarray], normalised: bool = False, **kwargs
+) -> dict[str, list[Row]]:
+    """Per task, the :func:`~dqn_lessons.stats.summarise` rows of its memories against
+    ``<task>_uniform`` (or without a comparison when the uniform memory has no runs).
+
+    Args:
+        run_scores: ``{config name: (n,) run scores}`` of lesson-10 configs
+            (:meth:`dqn_lessons.experiments.Results.scores`).
+        normalised: summarise the normalised scores (:func:`normalise`) instead.
+        kwargs: passed to ``summarise`` (``confidence``, ``n_resamples``, ``seed``).
+
+    Returns:
+        ``{task: rows}``, tasks in :data:`TASKS` order, memories in
+        :data:`~dqn_lessons.config.BEYOND_MEMORIES` order.
+    """
+    by_task: dict[str, dict[str, np.ndarray]] = {}
+    for name in run_scores:
+        split_name(name)  # validates
+    for task in TASKS:
+        names = [f"{task}_{m}" for m in BEYOND_MEMORIES if f"{task}_{m}" in run_scores]
+        if names:
+            by_task[task] = {
+                n: normalise(run_scores[n], task) if normalised else np.asarray(run_scores[n])
+                for n in names
+            }
+    out = {}
+    for task, scores in by_task.items():
+        baseline = f"{task}_uniform" if f"{task}_uniform" in scores else None
+        out[task] = summarise(scores, baseline=baseline, **kwargs)
+    return out
+
+
+def write_tasks_report(results, out_dir: str | os.PathLike) -> str:
+    """Write ``table.md`` (one table per task) and ``summary.png`` to ``out_dir``; return the
+    text. ``results`` is :func:`dqn_lessons.experiments.load_results` of lesson-10 runs."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    from .plots.tasks import plot_task_summary
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    scores = results.scores()
+    tables = summarise_tasks(scores)
+    runs = sum(len(r) for r in results.values())
+    steps = sum(run.steps for rs in results.values() for run in rs)
+    lines = [
+        f"# Lesson 10: {runs} runs on {len(tables)} tasks ({steps:,} environment steps)",
+        "",
+        f"Settings: {ZOO_SOURCE}; only the replay memory varies. Run score = mean return of the "
+        "run's last 100 episodes; 95 % bootstrap CIs over seeds (BCa); IQM = interquartile "
+        "mean; P(better) = probability that a run of the memory beats a run of the uniform "
+        "memory on the same task.",
+        "",
+    ]
+    for task, rows in tables.items():
+        spec = TASKS[task]
+        lines += [
+            f"## {spec.env_id} (random policy {random_policy_score(spec.env_id):.1f}, "
+            f"solved at {spec.solved:g})",
+            "",
+            format_table(rows),
+            "",
+        ]
+    text = "\n".join(lines)
+    if COLLAPSED in text:
+        text += (
+            f"\n{COLLAPSED} The bootstrap interval collapsed to a point: every resample gave the "
+            "same value, because every run scored the same or (for a comparison) the two samples "
+            "do not overlap at all. That is not certainty; more seeds would give a real "
+            "interval.\n"
+        )
+    (out_dir / "table.md").write_text(text)
+    with matplotlib.rc_context({"figure.dpi": 100}):
+        figure = plot_task_summary(summarise_tasks(scores, normalised=True))
+        figure.savefig(out_dir / "summary.png", bbox_inches="tight")
+        plt.close(figure)
+    return text
