@@ -9,8 +9,14 @@ step). SB3 is timed with torch on 1 thread and on its default, and the faster is
 Goals (issue #4): ``train`` ≥ 2× faster than SB3 per env step; ``train_many`` at S = 16
 ≥ 10× faster per seed-step.
 
+``--tasks acrobot,mountaincar,lunarlander`` (or ``all``) also times lesson 10's tasks at the
+RL Baselines3 Zoo's tuned settings (:func:`dqn_lessons.config.zoo_config`: a 2 × 256 MLP,
+batch 128, Huber loss, clipping at 10, ``train_freq`` × ``gradient_steps``): SB3 with exactly
+the Zoo's values, beside ``train`` and ``train_many`` with S = 10 (the grid's group) on the
+same task (goal: ≥ 2× faster per env step).
+
     pip install -r benchmarks/requirements.txt   # stable-baselines3, pandas
-    python benchmarks/bench_vs_sb3.py [--steps N]
+    python benchmarks/bench_vs_sb3.py [--steps N] [--tasks all]
 """
 
 from __future__ import annotations
@@ -23,8 +29,9 @@ import torch
 
 from dqn_lessons.agent import torch_threads
 from dqn_lessons.batched import train_many
-from dqn_lessons.config import PAPER_CONFIGS
-from dqn_lessons.envs import make_cartpole
+from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS, PAPER_CONFIGS, ZOO_HYPERPARAMETERS
+from dqn_lessons.envs import make_cartpole, make_env
+from dqn_lessons.tasks import TASKS
 from dqn_lessons.train import train
 
 
@@ -70,10 +77,81 @@ def time_train_many(steps: int, n_seeds: int, threads: int = 1) -> float:
     return (time.perf_counter() - start) / sum(r.steps for r in results)
 
 
+def time_sb3_task(task: str, steps: int, threads: int) -> float:
+    """SB3's DQN with the Zoo's values for ``task``, as the Zoo would run it."""
+    from stable_baselines3 import DQN
+
+    env_id = TASKS[task].env_id
+    _, _, lr, batch, size, starts, gamma, target, freq, grad, fraction, final = ZOO_HYPERPARAMETERS[
+        env_id
+    ]
+    with torch_threads(threads):
+        model = DQN(
+            "MlpPolicy",
+            make_env(env_id),
+            learning_rate=lr,
+            buffer_size=size,
+            learning_starts=starts,
+            batch_size=batch,
+            gamma=gamma,
+            target_update_interval=target,
+            train_freq=freq,
+            gradient_steps=grad,
+            exploration_fraction=fraction,
+            exploration_final_eps=final,
+            policy_kwargs={"net_arch": [256, 256]},
+            seed=0,
+            device="cpu",
+            verbose=0,
+        )
+        start = time.perf_counter()
+        model.learn(total_timesteps=steps)
+        return (time.perf_counter() - start) / steps
+
+
+def time_task(task: str, steps: int, n_seeds: int | None = None) -> float:
+    """``train`` (n_seeds None) or ``train_many`` on ``task``'s uniform-memory config."""
+    config = replace(BEYOND_CARTPOLE_CONFIGS[f"{task}_uniform"], max_steps=steps)
+    start = time.perf_counter()
+    if n_seeds is None:
+        result = train(config, progress=False)
+        return result.seconds / result.steps
+    results = train_many(config, list(range(n_seeds)), progress=False)
+    return (time.perf_counter() - start) / sum(r.steps for r in results)
+
+
+def bench_tasks(tasks: list[str], steps: int) -> None:
+    print(f"\nlesson 10's tasks at the Zoo's settings, {steps} env steps per run")
+    print(f"{'task':12s} {'SB3 ms/step':>12s} {'train':>16s} {'train_many S=10':>20s}")
+    for task in tasks:
+        sb3 = min(time_sb3_task(task, steps, t) for t in sorted({1, torch.get_num_threads()}))
+        one = time_task(task, steps)
+        many = time_task(task, steps, n_seeds=10)
+        print(
+            f"{task:12s} {sb3 * 1e3:12.3f} {one * 1e3:8.3f} ({sb3 / one:4.2f}x) "
+            f"{many * 1e3:11.3f} ({sb3 / many:4.2f}x)   goal >= 2x"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=8000, help="env steps per run (>= 2000)")
+    parser.add_argument(
+        "--tasks",
+        default="",
+        help="also lesson 10's tasks: comma-separated from acrobot,mountaincar,lunarlander or all",
+    )
+    parser.add_argument(
+        "--no-cartpole", action="store_true", help="skip the paper's CartPole comparison"
+    )
     args = parser.parse_args()
+    tasks = list(TASKS) if args.tasks == "all" else [t for t in args.tasks.split(",") if t]
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown:
+        parser.error(f"--tasks: unknown {unknown}; choose from {list(TASKS)} or all")
+    if args.no_cartpole:
+        bench_tasks(tasks, args.steps)
+        return
     default_threads = torch.get_num_threads()
     sb3 = {t: time_sb3(args.steps, t) for t in sorted({1, default_threads})}
     yardstick = min(sb3.values())
@@ -91,6 +169,8 @@ def main() -> None:
     for threads, value in many.items():
         label = f"dqn_lessons.train_many, S = 16, {threads} thread(s)"
         print(f"{label:42s} {value * 1e3:14.3f} {yardstick / value:15.2f}x   goal >= 10x")
+    if tasks:
+        bench_tasks(tasks, args.steps)
 
 
 if __name__ == "__main__":

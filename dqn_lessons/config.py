@@ -28,6 +28,7 @@ __all__ = [
     "BEYOND_CARTPOLE_CONFIGS",
     "BEYOND_MEMORIES",
     "ZOO_SOURCE",
+    "ZOO_HYPERPARAMETERS",
     "zoo_config",
     "ENVIRONMENTS",
     "MEMORIES",
@@ -397,7 +398,7 @@ ZOO_SOURCE = (
 )
 """Where lesson 10's settings come from."""
 
-_ZOO = {
+ZOO_HYPERPARAMETERS = {
     # env id: (short name, Zoo values) — n_timesteps, learning_rate, batch_size, buffer_size,
     # learning_starts, gamma, target_update_interval, train_freq, gradient_steps (-1: train_freq),
     # exploration_fraction, exploration_final_eps; all three: net_arch [256, 256].
@@ -449,11 +450,11 @@ def zoo_config(env_id: str) -> DQNConfig:
     >>> cfg.target_update, cfg.epsilon_decay_steps, cfg.epsilon_min, cfg.loss
     (300, 23000, 0.07, 'huber')
     """
-    if env_id not in _ZOO:
-        raise ValueError(f"env_id must be one of {tuple(_ZOO)}, got {env_id!r}")
-    short, budget, lr, batch, size, starts, gamma, target, freq, grad, fraction, final = _ZOO[
-        env_id
-    ]
+    if env_id not in ZOO_HYPERPARAMETERS:
+        raise ValueError(f"env_id must be one of {tuple(ZOO_HYPERPARAMETERS)}, got {env_id!r}")
+    short, budget, lr, batch, size, starts, gamma, target, freq, grad, fraction, final = (
+        ZOO_HYPERPARAMETERS[env_id]
+    )
     grad = freq if grad == -1 else grad
     starts = max(starts, batch)
     return DQNConfig(
@@ -506,8 +507,8 @@ BEYOND_CARTPOLE_CONFIGS: dict[str, DQNConfig] = {
     f"{zoo_config(env).name.split('_')[0]}_{memory}": replace(
         zoo_config(env), name=f"{zoo_config(env).name.split('_')[0]}_{memory}", **changes
     )
-    for env in _ZOO
+    for env in ZOO_HYPERPARAMETERS
     for memory, changes in BEYOND_MEMORIES.items()
 }
-"""Lesson 10's grid: each of :data:`_ZOO`'s environments × each of :data:`BEYOND_MEMORIES`,
+"""Lesson 10's grid: each of :data:`ZOO_HYPERPARAMETERS`' environments × each of :data:`BEYOND_MEMORIES`,
 named ``<task>_<memory>`` (``acrobot_uniform``, ``lunarlander_norm8_std``, …)."""

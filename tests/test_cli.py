@@ -207,3 +207,31 @@ def test_verify_bad_input(tmp_path, capsys):
     quick_grid(tmp_path)
     assert main(["verify", str(tmp_path), "--configs", "rec8"]) == 2
     assert "no runs of rec8" in capsys.readouterr().err
+
+
+def test_the_beyond_suite_runs_reports_and_verifies(tmp_path, capsys, monkeypatch):
+    """``--suite beyond`` picks lesson 10's configs and folder; report and verify take them."""
+    from dqn_lessons.__main__ import build_parser
+    from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS
+
+    monkeypatch.chdir(tmp_path)  # the default folder, results/beyond, lands here
+    args = build_parser().parse_args(["reproduce", "--suite", "beyond", "--quick"])
+    assert args.suite == "beyond" and args.configs is None and args.out is None
+    argv = ["reproduce", "--suite", "beyond", "--configs", "mountaincar_uniform,mountaincar_norm8"]
+    argv += ["--seeds", "2", "--quick", "--workers", "1", "--no-progress", "--allow-dirty"]
+    assert main(argv) == 0
+    out = tmp_path / "results" / "beyond"
+    assert sorted(p.parent.name for p in out.rglob("seed-*.json")) == sorted(
+        ["mountaincar_uniform", "mountaincar_norm8"] * 2
+    )
+    record = json.loads((out / "mountaincar_norm8" / "seed-0001.json").read_text())
+    assert record["config"]["env_id"] == "MountainCar-v0"
+    assert all(isinstance(v, float) for v in record["scores"])  # returns, not lengths
+    assert record["config"]["n_clusters"] == BEYOND_CARTPOLE_CONFIGS["mountaincar_norm8"].n_clusters
+    capsys.readouterr()
+    assert main(["report", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "## MountainCar-v0" in printed and "| mountaincar_norm8 | 2 |" in printed
+    assert (out / "summary.png").exists()
+    assert main(["verify", str(out), "--configs", "mountaincar_norm8", "--sample", "1"]) == 0
+    assert "1 of 1 runs match exactly" in capsys.readouterr().out
