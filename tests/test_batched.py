@@ -143,9 +143,12 @@ def test_bad_seeds(seeds, match):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1200)  # about two minutes alone; far longer beside the lessons on 2 cores
+@pytest.mark.timeout(1200)  # about a minute alone; far longer beside the lessons on 2 cores
 def test_batched_plain_dqn_learns():
-    config = replace(PAPER_CONFIGS["cl1"], episodes=10**6, max_steps=40_000)
+    """cl1 clearly beats a random policy (≈ 22 steps) within 20 000 steps, seeds 0 and 1 (the
+    shipped full runs of seeds 0-9 score 117-240 over the second half of their first 20 000
+    steps)."""
+    config = replace(PAPER_CONFIGS["cl1"], episodes=10**6, max_steps=20_000)
     results = train_many(config, [0, 1], progress=False)
     for r in results:
         late = r.scores[len(r.scores) // 2 :]
