@@ -23,7 +23,7 @@ way a seed's numbers do not depend on which other seeds share its run (tested bi
 every memory kind).
 
 The lessons use the simple :func:`~dqn_lessons.train.train`; this module is for the many-seed
-comparisons of lesson 08.
+comparisons of lessons 08–10.
 """
 
 from __future__ import annotations

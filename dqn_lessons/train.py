@@ -7,15 +7,16 @@ Rules (the paper's public code, github.com/kaoulis/clusteredDQN, ``ModEorQuantsA
 
 * until the memory holds ``learning_starts`` transitions every action is random and nothing
   is learned; from then on, every environment step is a learning step: ε comes from the
-  schedule (which decays per learning step) and one gradient step is taken every
-  ``train_every`` environment steps;
+  schedule (which decays per learning step) and every ``train_every`` environment steps the
+  agent takes ``gradient_steps`` gradient steps, each on a fresh batch (the paper: 1 and 1;
+  lesson 10's tuned settings: e.g. 4 and 4);
 * the score of an episode is its length (steps) on the paper's CartPole, its return on lesson
   10's tasks (``DQNConfig.scores_by_length``); training stops after ``episodes`` completed
   episodes or ``max_steps`` environment steps, whichever comes first, and an episode cut short
   by ``max_steps`` is not counted; with ``score_below_epsilon`` set, only episodes that begin
   once the base ε is that low count toward ``episodes`` (lesson 08's protocol);
 * the weighted cluster memories are given the agent's current state when sampling;
-  prioritized replay gets the batch's new TD errors as priorities after each learning step.
+  prioritized replay gets the batch's new TD errors as priorities after each gradient step.
 """
 
 from __future__ import annotations
@@ -173,7 +174,8 @@ def train(
     record_transitions: bool = False,
     threads: int | None = 1,
 ) -> TrainResult:
-    """Train one DQN agent on the paper's CartPole.
+    """Train one DQN agent on the config's task (the paper's CartPole unless ``env_id`` says
+    otherwise).
 
     Args:
         config: the run (``PAPER_CONFIGS[name]`` or a ``dataclasses.replace`` of one).
