@@ -532,7 +532,7 @@ def execute(nb: nbformat.NotebookNode, kernel, allow_errors: bool) -> None:
         resources={"metadata": {"path": str(NOTEBOOKS)}},
     )
     # nbclient's Output-widget mimic can leave it waiting on an idle kernel at an `interact`
-    # cell (jupyter/nbclient#312, DESIGN.md); the outputs of widgets are not looked at here.
+    # cell (jupyter/nbclient#312); the outputs of widgets are not looked at here.
     client.widget_registry = {}
     nb.cells.insert(0, new_code_cell(RESET))
     try:

@@ -75,7 +75,7 @@ PAPER_REPORTED = MappingProxyType(
         "fig9": MappingProxyType({"cl1": 265.0, "modE": 215.0, "quant": 253.0}),
     }
 )
-"""The paper's reported average scores, read off its figures (DESIGN.md), by figure.
+"""The paper's reported average scores, read off its Fig. 5 and Fig. 9, by figure.
 
 Pass ``PAPER_REPORTED["fig5"]`` or ``PAPER_REPORTED["fig9"]`` as ``paper_values``. The two
 plain-DQN runs (236 in Fig. 5, 265 in Fig. 9) differ by as much as norm8's gain.
