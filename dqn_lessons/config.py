@@ -426,7 +426,7 @@ _TIME_LIMITS = {"Acrobot-v1": 500, "MountainCar-v0": 200, "LunarLander-v3": 1000
 def zoo_config(env_id: str) -> DQNConfig:
     """The uniform-memory DQN of ``env_id`` with the Zoo's tuned settings (:data:`ZOO_SOURCE`).
 
-    What SB3 does and how it maps onto :class:`DQNConfig` (the only departures are marked *):
+    What SB3 does and how it maps onto :class:`DQNConfig` (the only two departures say so):
 
     * Huber loss, gradients clipped to norm 10, Adam, torch's default initialisation, γ, the
       learning rate, the batch, the memory size, ``train_freq`` → ``train_every`` and
@@ -434,10 +434,10 @@ def zoo_config(env_id: str) -> DQNConfig:
     * the target network is copied every ``target_update_interval`` *environment* steps; here
       it is counted in learning (gradient) steps, so the interval is converted: 250 env steps
       at 4 gradient steps per 4 env steps = 250, MountainCar's 600 at 8 per 16 = 300;
-    * \\* learning starts once the memory holds ``max(learning_starts, batch_size)``
+    * (departure) learning starts once the memory holds ``max(learning_starts, batch_size)``
       transitions (the Zoo's 0 would sample a batch of 128 from 4 transitions; here a seed
       needs one full batch first);
-    * \\* ε is 1 until learning starts, then falls linearly to ``exploration_final_eps``,
+    * (departure) ε is 1 until learning starts, then falls linearly to ``exploration_final_eps``,
       reaching it at the same step as SB3's schedule (``exploration_fraction`` × the budget;
       SB3's ε already falls a little during MountainCar's first 1000 random steps);
     * the budget is the Zoo's ``n_timesteps`` (``max_steps``); an episode's score is its

@@ -12,7 +12,7 @@ Three steps:
    (nbclient without the Output-widget mimic that could stall a widget cell, jupyter/nbclient#312;
    what an ``interact`` draws lands in the cell's outputs). Executions are cached: an executed
    copy is reused while its *key* is unchanged, a hash of the notebook, of the package's
-   source, of the shipped results (for lessons 08 and 09, which read them) and of the budget
+   source, of the shipped results (for lessons 08–10, which read them) and of the budget
    (full or quick). The
    full-budget cache is ``site/executed/`` (committed: the site builds in a minute from a
    clone, and the code host shows the executed lessons); the quick one is under ``build/``. A
@@ -115,7 +115,7 @@ def execution_key(notebook: Path, quick: bool, root: Path = ROOT) -> str:
     cells = [[c.cell_type, c.source, sorted(c.metadata.get("tags", []))] for c in nb.cells]
     digest.update(json.dumps(cells, ensure_ascii=False).encode())
     files = _tree_files(root / "dqn_lessons", (".py",))
-    if reads_results(nb):  # lessons 08 and 09 read the shipped runs
+    if reads_results(nb):  # lessons 08–10 read the shipped runs
         files += _tree_files(root / "results", (".json",))  # the runs, not their READMEs
     for path in files:
         if path.name == "site.py" and path.parent.name == "dqn_lessons":

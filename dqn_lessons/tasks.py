@@ -95,7 +95,7 @@ def random_policy_score(env_id: str, episodes: int = 100, seed: int = 0) -> floa
     """Mean return of a uniformly random policy over ``episodes`` seeded episodes.
 
     The zero of the normalised score. Seeded, so the same every time (Acrobot ≈ −499,
-    MountainCar −200, LunarLander ≈ −180).
+    MountainCar −200, LunarLander ≈ −163 with the defaults).
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")

@@ -166,7 +166,7 @@ def wait_for_this_sessions_executions(config, seconds: float = WAIT_SECONDS) -> 
 
 @pytest.mark.browser
 @pytest.mark.slow
-@pytest.mark.timeout(1800)  # run alone, it executes the nine lessons first (quick mode)
+@pytest.mark.timeout(1800)  # run alone, it executes every lesson first (quick mode)
 def test_the_site_builds_and_every_page_opens(tmp_path, request):
     if CHROMIUM is None:
         pytest.skip("no chromium executable on PATH (Debian: apt-get install -y chromium)")
@@ -221,8 +221,9 @@ def check_page(browser, url: str, stem: str, shots: pathlib.Path) -> list[str]:
         problems = []
         if stem == "index":
             links = page.locator("article a.reference.internal").count()
-            if links < 9:
-                problems.append(f"index: {links} links to lessons, want the 9 lessons")
+            lessons = len(site.lessons(NOTEBOOKS))
+            if links < lessons:
+                problems.append(f"index: {links} links to lessons, want the {lessons} lessons")
         else:
             title = page.locator("article h1").first.inner_text()
             expected = lesson_title(NOTEBOOKS / f"{stem}.ipynb")

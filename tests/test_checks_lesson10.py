@@ -1,0 +1,330 @@
+"""Lesson 10's checks accept the reference solutions and reject the typical wrong answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dqn_lessons.checks import CheckFailed, ExerciseNotDone, exercise
+from dqn_lessons.checks import lesson10 as checks
+
+# --------------------------------------------------------------------------- 10.1
+
+
+def welford_update(count, mean, m2, x):
+    """The reference solution, as in the notebook."""
+    count = count + 1
+    delta = x - mean
+    mean = mean + delta / count
+    m2 = m2 + delta * (x - mean)
+    return count, mean, m2
+
+
+def welford_in_place(count, mean, m2, x):
+    """Also right: updating the arrays in place (the check hands over copies)."""
+    count += 1
+    delta = x - mean
+    mean += delta / count
+    m2 += delta * (x - mean)
+    return count, mean, m2
+
+
+def welford_other_form(count, mean, m2, x):
+    """Also right: m2 += delta² (n - 1) / n is the same update, rearranged."""
+    count += 1
+    delta = x - mean
+    return count, mean + delta / count, m2 + delta**2 * (count - 1) / count
+
+
+def old_mean_twice(count, mean, m2, x):
+    count += 1
+    delta = x - mean
+    return count, mean + delta / count, m2 + delta**2
+
+
+def naive_sum_of_squares(count, mean, m2, x):
+    squares = m2 + count * mean**2 + x**2
+    count += 1
+    mean = (mean * (count - 1) + x) / count
+    return count, mean, squares - count * mean**2
+
+
+def returns_variance(count, mean, m2, x):
+    count, mean, m2 = welford_update(count, mean, m2, x)
+    return count, mean, m2 / count
+
+
+def count_not_incremented(count, mean, m2, x):
+    _, mean, m2 = welford_update(count, mean, m2, x)
+    return count, mean, m2
+
+
+def divides_by_old_count(count, mean, m2, x):
+    delta = x - mean
+    mean = mean + delta / count
+    return count + 1, mean, m2 + delta * (x - mean)
+
+
+def returns_a_list(count, mean, m2, x):
+    return list(welford_update(count, mean, m2, x))[:2]
+
+
+def test_reference_welford_passes(capsys):
+    checks.check_welford_update(welford_update)
+    out = capsys.readouterr().out
+    assert "Exercise 10.1" in out and "checks passed" in out
+    assert "300 vectors near 1e9" in out and "ClusterMemory's running statistics" in out
+
+
+@pytest.mark.parametrize("right", [welford_in_place, welford_other_form])
+def test_other_right_forms_pass(right):
+    checks.check_welford_update(right)
+
+
+@pytest.mark.parametrize(
+    ("wrong", "case", "hint"),
+    [
+        (old_mean_twice, "the first vector", "UPDATED mean"),
+        (naive_sum_of_squares, "300 vectors near 1e9", "cancels catastrophically"),
+        (returns_variance, "40 vectors of 3 features", "the SUM of squared deviations"),
+        (count_not_incremented, "the first vector", "return count + 1"),
+        (divides_by_old_count, "the first vector", "increment the count BEFORE dividing"),
+        (returns_a_list, "the first vector", "return a tuple (count, mean, m2)"),
+    ],
+)
+def test_wrong_welford_updates_are_rejected(wrong, case, hint):
+    with pytest.raises(CheckFailed) as failure:
+        checks.check_welford_update(wrong)
+    message = str(failure.value)
+    assert case in message and hint in message, message
+    assert "expected" in message and "got" in message, message
+
+
+def test_the_naive_formula_really_fails_at_a_large_offset():
+    """The point of the case: the textbook formula loses every digit near 1e9."""
+    rng = np.random.default_rng(0)
+    stream = 1e9 + rng.normal(size=(300, 1))
+    count, mean, m2 = 0, np.zeros(1), np.zeros(1)
+    naive = (0, np.zeros(1), np.zeros(1))
+    for x in stream:
+        count, mean, m2 = welford_update(count, mean, m2, x)
+        naive = naive_sum_of_squares(*naive, x)
+    exact = 300 * stream.var(axis=0)
+    np.testing.assert_allclose(m2, exact, rtol=1e-6)  # digits left: about 8
+    assert abs(naive[2][0] - exact[0]) > 0.5 * exact[0]
+
+
+# --------------------------------------------------------------------------- 10.2
+
+
+def standardised_nearest_centre(centres, vector, count, m2):
+    """The reference solution, as in the notebook."""
+    std = np.sqrt(m2 / count)
+    scale = np.where(std > 0, std, 1.0)
+    squared = (((centres - vector) / scale) ** 2).sum(axis=1)
+    return int(np.argmin(squared))
+
+
+def sample_std(centres, vector, count, m2):
+    """Also right: the sample std differs by one factor for every feature (argmin unchanged)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        std = np.sqrt(m2 / (count - 1))
+    scale = np.where(std > 0, std, 1.0)
+    return int(np.argmin((((centres - vector) / scale) ** 2).sum(axis=1)))
+
+
+def raw_distances(centres, vector, count, m2):
+    return int(np.argmin(((centres - vector) ** 2).sum(axis=1)))
+
+
+def no_zero_rule(centres, vector, count, m2):
+    scale = np.sqrt(m2 / count)
+    return int(np.argmin((((centres - vector) / scale) ** 2).sum(axis=1)))
+
+
+def by_variance(centres, vector, count, m2):
+    variance = np.where(m2 > 0, m2 / count, 1.0)
+    return int(np.argmin((((centres - vector) / variance) ** 2).sum(axis=1)))
+
+
+def multiplied(centres, vector, count, m2):
+    std = np.sqrt(m2 / count)
+    scale = np.where(std > 0, std, 1.0)
+    return int(np.argmin((((centres - vector) * scale) ** 2).sum(axis=1)))
+
+
+def farthest(centres, vector, count, m2):
+    std = np.sqrt(m2 / count)
+    scale = np.where(std > 0, std, 1.0)
+    return int(np.argmax((((centres - vector) / scale) ** 2).sum(axis=1)))
+
+
+def returns_distances(centres, vector, count, m2):
+    std = np.sqrt(m2 / count)
+    scale = np.where(std > 0, std, 1.0)
+    return (((centres - vector) / scale) ** 2).sum(axis=1)
+
+
+def test_reference_nearest_centre_passes(capsys):
+    checks.check_standardised_nearest_centre(standardised_nearest_centre)
+    out = capsys.readouterr().out
+    assert "Exercise 10.2" in out and "ClusterMemory(distance_scaling='standardised')" in out
+
+
+def test_the_sample_std_is_accepted():
+    checks.check_standardised_nearest_centre(sample_std)
+
+
+@pytest.mark.parametrize(
+    ("wrong", "case", "hint"),
+    [
+        (raw_distances, "feature 0 in thousandths", "raw distances let the widest feature decide"),
+        (no_zero_rule, "feature 1 constant so far", "divide by 1 instead"),
+        (by_variance, "std [2, 1]", "not by the variance"),
+        (multiplied, "feature 0 in thousandths", "DIVIDE by the scale"),
+        (farthest, "feature 0 in thousandths", "argmin, not argmax"),
+        (returns_distances, "feature 0 in thousandths", "not its distance"),
+    ],
+)
+def test_wrong_nearest_centres_are_rejected(wrong, case, hint):
+    with pytest.raises(CheckFailed) as failure:
+        checks.check_standardised_nearest_centre(wrong)
+    message = str(failure.value)
+    assert case in message and hint in message, message
+    assert "expected centre" in message, message
+
+
+def test_a_wrong_answer_only_the_memory_stream_finds_is_named_there():
+    """Right on the hand-made cases, wrong once the first centre is skipped: the stream case
+    reports the state, the memory's centre and how many differ."""
+
+    def skips_centre_0(centres, vector, count, m2):
+        if len(centres) < 4:
+            return standardised_nearest_centre(centres, vector, count, m2)
+        return 1 + standardised_nearest_centre(centres[1:], vector, count, m2)
+
+    with pytest.raises(CheckFailed) as failure:
+        checks.check_standardised_nearest_centre(skips_centre_0)
+    message = str(failure.value)
+    assert "150 states" in message and "joined centre 0 in the memory" in message, message
+
+
+# --------------------------------------------------------------------------- 10.3
+
+
+def huber(td_errors):
+    """The reference solution, as in the notebook."""
+    d = np.abs(td_errors)
+    return np.where(d < 1.0, 0.5 * td_errors**2, d - 0.5)
+
+
+def huber_le(td_errors):
+    """Also right: at |δ| = 1 both branches give ½."""
+    d = np.abs(td_errors)
+    return np.where(d <= 1.0, 0.5 * d**2, d - 0.5)
+
+
+def l1_shifted(td_errors):
+    return np.abs(td_errors) - 0.5
+
+
+def l1(td_errors):
+    return np.abs(td_errors)
+
+
+def half_squared(td_errors):
+    return 0.5 * td_errors**2
+
+
+def squared(td_errors):
+    return td_errors**2
+
+
+def no_half(td_errors):
+    d = np.abs(td_errors)
+    return np.where(d < 1, td_errors**2, d - 0.5)
+
+
+def doubled(td_errors):
+    d = np.abs(td_errors)
+    return np.where(d < 1, td_errors**2, 2 * d - 1)
+
+
+def no_offset(td_errors):
+    d = np.abs(td_errors)
+    return np.where(d < 1, 0.5 * td_errors**2, d)
+
+
+def no_abs_in_switch(td_errors):
+    return np.where(td_errors < 1, 0.5 * td_errors**2, td_errors - 0.5)
+
+
+def no_abs_in_branch(td_errors):
+    return np.where(np.abs(td_errors) < 1, 0.5 * td_errors**2, td_errors - 0.5)
+
+
+def switch_at_two(td_errors):
+    d = np.abs(td_errors)
+    return np.where(d < 2, 0.5 * td_errors**2, d - 0.5)
+
+
+def averaged(td_errors):
+    return float(huber(td_errors).mean())
+
+
+def test_reference_huber_passes(capsys):
+    checks.check_huber(huber)
+    assert "Exercise 10.3" in capsys.readouterr().out
+
+
+def test_huber_with_less_or_equal_passes():
+    checks.check_huber(huber_le)
+
+
+@pytest.mark.parametrize(
+    ("wrong", "case", "hint"),
+    [
+        (l1_shifted, "small errors", "near 0 it must be flat"),
+        (l1, "small errors", "L1 loss"),
+        (half_squared, "the switch point", "grows linearly"),
+        (squared, "small errors", "the squared error"),
+        (no_half, "small errors", "with the ½"),
+        (doubled, "small errors", "both branches are half of yours"),
+        (no_offset, "the switch point", "subtract ½ in the linear branch"),
+        (no_abs_in_switch, "the switch point", "a large NEGATIVE error is large too"),
+        (no_abs_in_branch, "the switch point", "a loss is never negative"),
+        (switch_at_two, "the switch point", "at any other point"),
+        (averaged, "small errors", "one loss per TD error"),
+    ],
+)
+def test_wrong_hubers_are_rejected(wrong, case, hint):
+    with pytest.raises(CheckFailed) as failure:
+        checks.check_huber(wrong)
+    message = str(failure.value)
+    assert case in message and hint in message, message
+
+
+def test_the_reference_is_the_packages_loss():
+    """What the lesson says about td_loss: Huber is torch's smooth L1 with β = 1."""
+    import torch
+
+    from dqn_lessons.agent import td_loss
+
+    x = np.linspace(-4, 4, 81)
+    np.testing.assert_allclose(td_loss(torch.tensor(x), "huber").numpy(), huber(x), rtol=1e-12)
+
+
+# --------------------------------------------------------------------------- unfinished
+
+
+@pytest.mark.parametrize(
+    "check",
+    [checks.check_welford_update, checks.check_standardised_nearest_centre, checks.check_huber],
+)
+def test_unfinished_exercises_raise_exercise_not_done(check):
+    @exercise("10.x", "unfinished")
+    def unfinished(*args):
+        raise NotImplementedError()
+
+    with pytest.raises(ExerciseNotDone):
+        check(unfinished)
