@@ -174,3 +174,28 @@ def pytest_collection_modifyitems(config, items):
     middle = [item for item in items if id(item) not in chosen]
     items[:] = lessons + middle + site
     config.stash[LESSONS_RUN] = {pathlib.Path(str(item.path)).name for item in lessons}
+
+
+@pytest.fixture
+def small_zoo():
+    """``small_zoo(name, **changes)``: a lesson-10 config shrunk to seconds, through the same
+    code paths (its task, the Huber loss, clipping, train_every × gradient_steps, the linear
+    ε) with a small network and memory (tests/test_train.py, tests/test_batched.py)."""
+    from dataclasses import replace
+
+    from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS
+
+    def make(name: str, **changes):
+        return replace(
+            BEYOND_CARTPOLE_CONFIGS[name],
+            hidden_sizes=(32, 32),
+            memory_size=800,
+            batch_size=32,
+            learning_starts=200,
+            max_steps=700,
+            epsilon_decay_steps=200,
+            target_update=20,
+            **changes,
+        )
+
+    return make

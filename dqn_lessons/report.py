@@ -13,7 +13,7 @@ import matplotlib
 
 from .experiments import Results
 from .plots import paper
-from .stats import COLLAPSED, format_table, summarise
+from .stats import COLLAPSED, COLLAPSED_NOTE, format_table, summarise
 
 __all__ = ["write_report", "FIGURES"]
 
@@ -69,13 +69,7 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
         "",
     ]
     if COLLAPSED in table:
-        lines.append(
-            f"{COLLAPSED} The bootstrap interval collapsed to a point: every resample gave the "
-            "same value, because the two samples do not overlap (for P(better): no run of one "
-            "config beat any run of the other, or every run did). This is not certainty: with "
-            "so few runs the bootstrap cannot resolve the probability; more seeds would give a "
-            "real interval."
-        )
+        lines.append(COLLAPSED_NOTE)
         lines.append("")
     incomplete = [f"{r.name}/{r.seed}" for rs in results.values() for r in rs if not r.complete]
     if incomplete:

@@ -506,6 +506,15 @@ def summarise(
 COLLAPSED = "†"
 """Marks an interval that collapsed to a point in :func:`format_table` (see ``report``)."""
 
+COLLAPSED_NOTE = (
+    f"{COLLAPSED} The bootstrap interval collapsed to a point: every resample gave the same "
+    "value, because every run scored the same or, for a comparison, the two samples do not "
+    "overlap (for P(better): no run of one config beat any run of the other, or every run "
+    "did). This is not certainty: with so few runs the bootstrap cannot resolve it; more "
+    "seeds would give a real interval."
+)
+"""The footnote a report adds below a table holding :data:`COLLAPSED`."""
+
 
 def _cell(value: float | None, ci: Interval | None, digits: int, signed: bool = False) -> str:
     if value is None:

@@ -31,7 +31,7 @@ import numpy as np
 from .config import BEYOND_MEMORIES, ZOO_SOURCE
 from .envs import make_env
 from .seeding import as_generator, child_seed
-from .stats import COLLAPSED, Row, format_table, summarise
+from .stats import COLLAPSED, COLLAPSED_NOTE, Row, format_table, summarise
 
 __all__ = [
     "TASKS",
@@ -195,12 +195,7 @@ def write_tasks_report(results, out_dir: str | os.PathLike) -> str:
         ]
     text = "\n".join(lines)
     if COLLAPSED in text:
-        text += (
-            f"\n{COLLAPSED} The bootstrap interval collapsed to a point: every resample gave the "
-            "same value, because every run scored the same or (for a comparison) the two samples "
-            "do not overlap at all. That is not certainty; more seeds would give a real "
-            "interval.\n"
-        )
+        text += f"\n{COLLAPSED_NOTE}\n"
     (out_dir / "table.md").write_text(text)
     with matplotlib.rc_context({"figure.dpi": 100}):
         figure = plot_task_summary(summarise_tasks(scores, normalised=True))

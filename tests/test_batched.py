@@ -269,23 +269,6 @@ def test_slice_adam_leaves_masked_slices_untouched():
 
 # -- lesson 10's settings: Huber, clipping, several gradient steps, linear ε, other tasks -------
 
-from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS  # noqa: E402
-
-
-def small_zoo(name):
-    """A lesson-10 config shrunk to seconds: the same code paths (its task, the Huber loss,
-    clipping, train_every / gradient_steps, the linear ε), a small network and memory."""
-    return replace(
-        BEYOND_CARTPOLE_CONFIGS[name],
-        hidden_sizes=(32, 32),
-        memory_size=800,
-        batch_size=32,
-        learning_starts=200,
-        max_steps=700,
-        epsilon_decay_steps=200,
-        target_update=20,
-    )
-
 
 def test_batched_clipping_is_each_seeds_own_clipping():
     config = DQNConfig(max_grad_norm=0.05, loss="huber")
@@ -309,7 +292,7 @@ def test_batched_clipping_is_each_seeds_own_clipping():
 @pytest.mark.parametrize(
     "name", ["acrobot_uniform", "mountaincar_per", "lunarlander_norm8_std", "lunarlander_quant"]
 )
-def test_a_lesson_10_seed_alone_equals_the_seed_in_any_group(name):
+def test_a_lesson_10_seed_alone_equals_the_seed_in_any_group(name, small_zoo):
     config = small_zoo(name)
     alone = train_many(config, [2], progress=False)[0]
     assert alone.scores.dtype == np.float64 and len(alone.scores) > 0

@@ -133,26 +133,11 @@ def test_prioritized_replay_updates_priorities_from_td_errors():
 
 # -- lesson 10's tasks through the same loop --------------------------------------------------
 
-from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS  # noqa: E402
 from dqn_lessons.envs import make_env  # noqa: E402
 
 
-def small_zoo(name, **changes):
-    return replace(
-        BEYOND_CARTPOLE_CONFIGS[name],
-        hidden_sizes=(32, 32),
-        memory_size=800,
-        batch_size=32,
-        learning_starts=200,
-        max_steps=700,
-        epsilon_decay_steps=200,
-        target_update=20,
-        **changes,
-    )
-
-
 @pytest.mark.parametrize("name", ["acrobot_uniform", "mountaincar_uniform", "lunarlander_uniform"])
-def test_each_task_trains_and_scores_by_return(name):
+def test_each_task_trains_and_scores_by_return(name, small_zoo):
     config = small_zoo(name)
     result = train(config, progress=False, record_transitions=True)
     assert result.scores.dtype == np.float64 and len(result.scores) >= 1
@@ -181,7 +166,7 @@ def _truncations(t, limit):
     return out
 
 
-def test_gradient_steps_per_training_event():
+def test_gradient_steps_per_training_event(small_zoo):
     """train_every 4, gradient_steps 4: four gradient steps at every fourth learning step."""
     config = small_zoo("acrobot_uniform")
     result = train(config, progress=False)
@@ -192,7 +177,7 @@ def test_gradient_steps_per_training_event():
     assert one.agent.learning_steps == events
 
 
-def test_train_and_train_many_agree_on_a_lesson_10_task():
+def test_train_and_train_many_agree_on_a_lesson_10_task(small_zoo):
     from dqn_lessons.batched import train_many
 
     config = small_zoo("lunarlander_norm8_std")
