@@ -18,35 +18,57 @@ def test_help_for_every_command():
         assert "usage: python -m dqn_lessons" in out.stdout
 
 
-def test_reproduce_then_report(tmp_path, capsys):
-    out = tmp_path / "results"
-    assert (
-        main(
-            [
-                "reproduce",
-                "--configs",
-                "cl1,modE",
-                "--seeds",
-                "2",
-                "--out",
-                str(out),
-                "--quick",
-                "--workers",
-                "1",
-                "--no-progress",
-                "--allow-dirty",
-            ]
-        )
-        == 0
+def quick_grid(out, *extra):
+    return main(
+        [
+            "reproduce",
+            "--configs",
+            "cl1,norm4",
+            "--seeds",
+            "2",
+            "--out",
+            str(out),
+            "--quick",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--allow-dirty",
+            *extra,
+        ]
     )
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+    """One quick grid (cl1 and norm4 × seeds 0, 1) made once by ``reproduce``, and what it
+    printed; a test that changes files works on its own copy (``grid_copy``)."""
+    import contextlib
+    import io
+
+    out = tmp_path_factory.mktemp("grid") / "results"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert quick_grid(out) == 0
+    return out, printed.getvalue()
+
+
+@pytest.fixture
+def grid_copy(grid, tmp_path):
+    import shutil
+
+    return shutil.copytree(grid[0], tmp_path / "results")
+
+
+def test_reproduce_then_report(grid_copy, capsys):
+    out = grid_copy
     files = sorted(p.name for p in out.rglob("*.json"))
     assert files == sorted(["seed-0000.json", "seed-0001.json"] * 2)
-    assert "python -m dqn_lessons reproduce --configs cl1,modE" in (
+    assert "python -m dqn_lessons reproduce --configs cl1,norm4" in (
         (out / "cl1" / "seed-0000.json").read_text()
     )
     assert main(["report", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "| cl1 | 2 |" in printed and "| modE | 2 |" in printed
+    assert "| cl1 | 2 |" in printed and "| norm4 | 2 |" in printed
     for name in (
         "table.md",
         "fig5_average_scores.png",
@@ -89,55 +111,18 @@ def test_report_of_a_missing_or_unreadable_folder(tmp_path, capsys):
     assert "skipped" in err and "seed-0000.json" in err and "no readable result files" in err
 
 
-def test_train_command_equals_the_grids_run(tmp_path):
+def test_train_command_equals_the_grids_run(grid, tmp_path):
     from dqn_lessons.experiments import load_run
 
-    main(
-        [
-            "reproduce",
-            "--configs",
-            "quant",
-            "--seeds",
-            "2",
-            "--out",
-            str(tmp_path / "grid"),
-            "--quick",
-            "--workers",
-            "1",
-            "--no-progress",
-            "--allow-dirty",
-        ]
-    )
-    main(["train", "--config", "quant", "--seed", "1", "--quick", "--out", str(tmp_path / "one")])
-    grid_run = load_run(tmp_path / "grid" / "quant" / "seed-0001.json")
-    single = load_run(tmp_path / "one" / "quant" / "seed-0001.json")
+    main(["train", "--config", "norm4", "--seed", "1", "--quick", "--out", str(tmp_path / "one")])
+    grid_run = load_run(grid[0] / "norm4" / "seed-0001.json")
+    single = load_run(tmp_path / "one" / "norm4" / "seed-0001.json")
     assert grid_run.scores.tolist() == single.scores.tolist()
 
 
-def quick_grid(out, *extra):
-    return main(
-        [
-            "reproduce",
-            "--configs",
-            "cl1,norm4",
-            "--seeds",
-            "2",
-            "--out",
-            str(out),
-            "--quick",
-            "--workers",
-            "1",
-            "--no-progress",
-            "--allow-dirty",
-            *extra,
-        ]
-    )
-
-
-def test_reproduce_says_what_is_present_and_force_reruns(tmp_path, capsys):
-    out = tmp_path / "results"
-    assert quick_grid(out) == 0
-    assert "0 of 4 runs present" in capsys.readouterr().out
+def test_reproduce_says_what_is_present_and_force_reruns(grid, grid_copy, capsys):
+    out = grid_copy
+    assert "0 of 4 runs present" in grid[1]  # what the first reproduce into it printed
     before = (out / "cl1" / "seed-0001.json").read_text()
     assert quick_grid(out) == 0
     printed = capsys.readouterr().out
@@ -173,19 +158,17 @@ def test_reproduce_refuses_a_dirty_tree(tmp_path, capsys, monkeypatch):
     assert not list(tmp_path.rglob("*.json"))
 
 
-def test_result_files_record_the_tree_state(tmp_path):
+def test_result_files_record_the_tree_state(grid):
     from dqn_lessons.experiments import git_state, load_run
 
-    quick_grid(tmp_path)
-    meta = load_run(tmp_path / "cl1" / "seed-0000.json").meta
-    commit, clean = git_state(exclude=tmp_path)
+    meta = load_run(grid[0] / "cl1" / "seed-0000.json").meta
+    commit, clean = git_state(exclude=grid[0])
     assert meta["git_commit"] == commit and meta["git_clean"] == clean
     assert meta["package_version"]
 
 
-def test_verify_matches_and_catches_a_changed_file(tmp_path, capsys):
-    quick_grid(tmp_path)
-    capsys.readouterr()
+def test_verify_matches_and_catches_a_changed_file(grid_copy, capsys):
+    tmp_path = grid_copy
     assert main(["verify", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
     assert "4 of 4 runs match exactly" in printed and printed.count("match:") == 4
@@ -201,11 +184,10 @@ def test_verify_matches_and_catches_a_changed_file(tmp_path, capsys):
     assert "MISMATCH" in printed and "episode 3" in printed and "1 of 2 runs match" in printed
 
 
-def test_verify_bad_input(tmp_path, capsys):
+def test_verify_bad_input(grid, tmp_path, capsys):
     assert main(["verify", str(tmp_path / "none")]) == 2
     assert "not a directory" in capsys.readouterr().err
-    quick_grid(tmp_path)
-    assert main(["verify", str(tmp_path), "--configs", "rec8"]) == 2
+    assert main(["verify", str(grid[0]), "--configs", "rec8"]) == 2
     assert "no runs of rec8" in capsys.readouterr().err
 
 
