@@ -4,7 +4,9 @@ A *stall* (jupyter/nbclient#312) is an executed cell holding a widget whose clie
 forever for a reply that has already arrived: the kernel is idle, nothing moves. Each run here
 executes one lesson top to bottom in quick mode, in a fresh kernel, in its own process; a cell
 that has not finished after ``--cell-timeout`` seconds (quick-mode cells take seconds) counts
-as a stall, with the cell's number. ``--parallel`` runs execute at once (2 keeps both cores of
+as a stall, with the cell's number, when that cell's reply was already waiting on the shell
+socket (the client was not woken: #312); a timeout with no reply waiting is a *slow* cell (the
+kernel was still working), counted apart. ``--parallel`` runs execute at once (2 keeps both cores of
 this machine class busy: the stall needs load to show)::
 
     python benchmarks/stalls.py --client nbclient --lessons 02,07 --runs 30   # before
@@ -47,7 +49,7 @@ def run_one(lesson: str, client_name: str, cell_timeout: int) -> dict:
 
     path = NOTEBOOKS / f"{lesson}.ipynb"
     nb = nbformat.read(path, as_version=4)
-    client_class = HeadlessClient if client_name == "headless" else NotebookClient
+    client_class = observed(HeadlessClient if client_name == "headless" else NotebookClient)
     client = client_class(
         nb,
         kernel_name="python3",
@@ -60,7 +62,10 @@ def run_one(lesson: str, client_name: str, cell_timeout: int) -> dict:
     try:
         client.execute()
     except CellTimeoutError as error:
-        outcome.update(outcome="stall", detail=str(error)[:300])
+        # a stall only if the cell's reply was already waiting on the shell socket; otherwise
+        # the kernel was still working on it (a slow cell on overloaded cores, not #312)
+        stalled = client.reply_waiting_at_timeout
+        outcome.update(outcome="stall" if stalled else "slow", detail=str(error)[:300])
     except CellExecutionError as error:
         outcome.update(outcome="error", detail=str(error)[-300:])
     finally:
@@ -73,6 +78,24 @@ def run_one(lesson: str, client_name: str, cell_timeout: int) -> dict:
         if outcome["outcome"] != "ok" and running:
             outcome["cell"] = running[0]
     return outcome
+
+
+def observed(client_class):
+    """``client_class`` that, when a cell times out, notes whether that cell's reply was already
+    waiting on the shell socket (``reply_waiting_at_timeout``): the signature of the stall, a
+    reply that arrived without waking the client (dqn_lessons/_execution.py says why)."""
+    import zmq
+
+    class Observed(client_class):
+        reply_waiting_at_timeout = None
+
+        async def _async_handle_timeout(self, timeout, cell=None):
+            socket = self.kc.shell_channel.socket
+            # reading EVENTS re-checks the socket's state: POLLIN means a message is waiting
+            self.reply_waiting_at_timeout = bool(socket.get(zmq.EVENTS) & zmq.POLLIN)
+            return await super()._async_handle_timeout(timeout, cell)
+
+    return Observed
 
 
 def measure(lessons, client_name, runs, parallel, cell_timeout, out: Path) -> list[dict]:
@@ -136,14 +159,15 @@ def summary(results: list[dict]) -> str:
     rows = Counter((r["lesson"], r["client"], r["outcome"]) for r in results)
     keys = sorted({(r["lesson"], r["client"]) for r in results})
     lines = [
-        "| lesson | client | runs | stalls | errors | median s |",
-        "| --- | --- | ---: | ---: | ---: | ---: |",
+        "| lesson | client | runs | stalls | slow cells | errors | median s |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
     ]
     for lesson, client in keys:
         mine = [r for r in results if (r["lesson"], r["client"]) == (lesson, client)]
         seconds = sorted(r.get("seconds", 0) for r in mine)
         lines.append(
             f"| {lesson} | {client} | {len(mine)} | {rows[(lesson, client, 'stall')]} | "
+            f"{rows[(lesson, client, 'slow')]} | "
             f"{rows[(lesson, client, 'error')] + rows[(lesson, client, 'crash')]} | "
             f"{seconds[len(seconds) // 2]:.0f} |"
         )
