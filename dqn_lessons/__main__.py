@@ -139,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     report = commands.add_parser(
         "report",
         help="summary table and figures of a results folder",
-        description="Read a results folder, print the summary table (means with 95%% "
+        description="Read a results folder, print the summary table (means with 95 % "
         "bootstrap CIs, IQM, differences against cl1) and write it with the figures into it.",
     )
     report.add_argument("results", type=Path, help="the results folder")
