@@ -32,6 +32,14 @@ sys.path.insert(0, str(ROOT / "tests"))  # the widget checks of tests/test_widge
 
 os.environ["DQN_LESSONS_QUICK"] = "1"
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+# One thread per process for torch's and the BLAS libraries' kernels, inherited by the
+# notebooks' kernels: pytest-xdist already runs one worker per core, and the course's networks
+# are small, so a second thread per process only fights the other worker for the cores.
+# Measured beside a 2-process training grid: lesson 03's 200 learning steps on one batch took
+# 33 s with torch's default 2 threads and under 1 s with one (the lesson 55 s -> 21 s);
+# test_agent, test_networks and the lesson-03 and -09 checks 44 s -> 29 s.
+for _variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
 
 
 def count_figures(nb) -> int:

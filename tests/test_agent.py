@@ -102,10 +102,12 @@ def test_same_seed_same_weights():
 
 
 def test_torch_threads_restores_setting():
-    before = torch.get_num_threads()
-    with torch_threads(1):
-        assert torch.get_num_threads() == 1
+    before = torch.get_num_threads()  # 1 under the test configuration (conftest.py)
+    with torch_threads(before + 1):
+        assert torch.get_num_threads() == before + 1
     assert torch.get_num_threads() == before
+    with torch_threads(None):  # None leaves torch's setting alone
+        assert torch.get_num_threads() == before
 
 
 def test_importance_weights_weight_the_squared_errors():
