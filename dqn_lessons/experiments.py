@@ -273,16 +273,52 @@ def _result_record(result, meta: dict) -> dict:
     }
 
 
+def machine_record() -> dict:
+    """The processor and numerical libraries a run was made with (``machine`` in a result file).
+
+    Same config and seed give the same numbers *on the same kind of machine*: matrix products
+    (MKL) and torch's own kernels pick their vector code by the processor (AVX2, AVX-512, …),
+    and each rounds in its own order. Over hundreds of thousands of steps one flipped argmax is
+    enough for a run to part, so ``verify`` names both machines when a re-run differs.
+
+    >>> sorted(machine_record())
+    ['cpu', 'cpu_capability', 'gymnasium', 'numpy', 'python', 'torch']
+    """
+    import platform
+
+    import gymnasium
+    import torch
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as info:
+            cpu = next(
+                (line.split(":", 1)[1].strip() for line in info if line.startswith("model name")),
+                cpu,
+            )
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+        "gymnasium": gymnasium.__version__,
+        "python": platform.python_version(),
+    }
+
+
 def run_meta(command: str, out_dir: str | os.PathLike | None = None) -> dict:
     """What every result file records about how it was made: the package version, the git
     commit, whether the working tree was clean (``git_clean``; the results folder itself does
-    not count) and the command."""
+    not count), the command and the machine (:func:`machine_record`)."""
     commit, clean = git_state(exclude=out_dir)
     return {
         "package_version": __version__,
         "git_commit": commit,
         "git_clean": clean,
         "command": command,
+        "machine": machine_record(),
     }
 
 
@@ -337,7 +373,7 @@ def load_run(path: str | os.PathLike) -> Run:
             len(scores) == len(epsilons) == len(losses)
         ):
             raise ValueError("scores, epsilons and losses must be 1-D lists of one length")
-        meta_keys = ("package_version", "git_commit", "git_clean", "command", "created")
+        meta_keys = ("package_version", "git_commit", "git_clean", "command", "created", "machine")
         return Run(
             name=str(record["name"]),
             seed=int(record["seed"]),
@@ -431,7 +467,9 @@ def _run_group(config: DQNConfig, seeds: Sequence[int], meta: dict) -> list[dict
 
     results = train_many(config, seeds, progress=False)
     created = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    return [_result_record(r, {**meta, "created": created}) for r in results]
+    # the machine of the worker that trained them (a Dask worker may be another computer)
+    meta = {**meta, "machine": machine_record(), "created": created}
+    return [_result_record(r, meta) for r in results]
 
 
 def default_executor(workers: int | None = None) -> concurrent.futures.Executor:
@@ -553,14 +591,50 @@ def _verify_group(config: DQNConfig, seeds: Sequence[int]) -> list[dict]:
     """Re-run stored runs of one config (top-level: pickled by process pools)."""
     from .batched import train_many
 
+    machine = machine_record()
     return [
         {
             "scores": r.scores.tolist(),
             "steps": int(r.steps),
             "scoring_started": int(r.scoring_started),
+            "machine": machine,
         }
         for r in train_many(config, seeds, progress=False)
     ]
+
+
+def _describe_machine(machine: Mapping) -> str:
+    return (
+        f"{machine.get('cpu')} ({machine.get('cpu_capability')}, torch {machine.get('torch')}, "
+        f"numpy {machine.get('numpy')}, gymnasium {machine.get('gymnasium')})"
+    )
+
+
+def machine_difference(stored: Mapping | None, here: Mapping | None) -> str:
+    """A sentence on where two machine records differ (the parts that decide rounding), for a
+    mismatch: a different processor or library is a possible cause; the same one is not.
+
+    >>> a = {"cpu": "Intel Xeon", "cpu_capability": "AVX512", "torch": "2.13.0+cpu"}
+    >>> machine_difference(a, a)
+    'made and re-run on the same kind of machine: the code gives different numbers'
+    >>> "made on Intel Xeon (AVX512, torch 2.13.0+cpu" in machine_difference(
+    ...     a, dict(a, cpu="AMD EPYC", cpu_capability="AVX2"))
+    True
+    """
+    if here is None:
+        return ""
+    if not stored:
+        return (
+            "the file does not record its machine (made before result files did); a different "
+            "processor or library version rounds differently, so this alone is no proof of a bug"
+        )
+    keys = ("cpu", "cpu_capability", "torch", "numpy", "gymnasium")
+    if all(stored.get(k) == here.get(k) for k in keys):
+        return "made and re-run on the same kind of machine: the code gives different numbers"
+    return (
+        f"made on {_describe_machine(stored)}, re-run on {_describe_machine(here)}: another "
+        "processor or library rounds differently, so bitwise equality is not expected"
+    )
 
 
 def _compare(run: Run, fresh: dict) -> Verification:
@@ -584,6 +658,9 @@ def _compare(run: Run, fresh: dict) -> Verification:
     )
     if first < min(len(stored), len(again)):
         detail += f" ({stored[first]} stored vs {again[first]} re-run)"
+    why = machine_difference(run.meta.get("machine"), fresh.get("machine"))
+    if why:
+        detail += f"; {why}"
     return Verification(run.name, run.seed, False, detail, run.meta)
 
 

@@ -159,12 +159,13 @@ def test_reproduce_refuses_a_dirty_tree(tmp_path, capsys, monkeypatch):
 
 
 def test_result_files_record_the_tree_state(grid):
-    from dqn_lessons.experiments import git_state, load_run
+    from dqn_lessons.experiments import git_state, load_run, machine_record
 
     meta = load_run(grid[0] / "cl1" / "seed-0000.json").meta
     commit, clean = git_state(exclude=grid[0])
     assert meta["git_commit"] == commit and meta["git_clean"] == clean
     assert meta["package_version"]
+    assert meta["machine"] == machine_record()
 
 
 def test_verify_matches_and_catches_a_changed_file(grid_copy, capsys):
@@ -182,6 +183,21 @@ def test_verify_matches_and_catches_a_changed_file(grid_copy, capsys):
     assert main(["verify", str(tmp_path), "--configs", "cl1"]) == 1
     printed = capsys.readouterr().out
     assert "MISMATCH" in printed and "episode 3" in printed and "1 of 2 runs match" in printed
+    # made here, re-run here: the mismatch is the code's, not the machine's
+    assert "same kind of machine" in printed
+    # a file made on another processor: verify names both machines
+    record["machine"] = dict(record["machine"], cpu="Another CPU", cpu_capability="AVX512")
+    path.write_text(json.dumps(record))
+    assert main(["verify", str(tmp_path), "--configs", "cl1"]) == 1
+    printed = capsys.readouterr().out
+    assert (
+        "made on Another CPU (AVX512" in printed and "bitwise equality is not expected" in printed
+    )
+    # a file from before machine records
+    del record["machine"]
+    path.write_text(json.dumps(record))
+    assert main(["verify", str(tmp_path), "--configs", "cl1"]) == 1
+    assert "does not record its machine" in capsys.readouterr().out
 
 
 def test_verify_bad_input(grid, tmp_path, capsys):
