@@ -6,8 +6,12 @@ executes one lesson top to bottom in quick mode, in a fresh kernel, in its own p
 that has not finished after ``--cell-timeout`` seconds (quick-mode cells take seconds) counts
 as a stall, with the cell's number, when that cell's reply was already waiting on the shell
 socket (the client was not woken: #312); a timeout with no reply waiting is a *slow* cell (the
-kernel was still working), counted apart. ``--parallel`` runs execute at once (2 keeps both cores of
-this machine class busy: the stall needs load to show)::
+kernel was still working), counted apart. A stalled client can also be woken by its own
+timeout (the poll that times out finds the reply and returns it), so the run finishes, one cell
+timeout late: each run also records how long after the kernel sent each cell's reply the client
+took it (``reply_lag``, the worst cell's), and a lag over :data:`LATE_REPLY` seconds counts as a
+stall too ("recovered"). ``--parallel`` runs execute at once (2 keeps both cores of this
+machine class busy: the stall needs load to show)::
 
     python benchmarks/stalls.py --client nbclient --lessons 02,07 --runs 30   # before
     python benchmarks/stalls.py --client headless --runs 30                   # after
@@ -27,9 +31,13 @@ import threading
 import time
 from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
+from datetime import UTC, datetime
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+LATE_REPLY = 10.0
+"""Seconds between the kernel sending a cell's reply and the client taking it, above which the
+run counts as a stall even though it finished (nbclient waits up to 4 s for the last outputs)."""
 NOTEBOOKS = ROOT / "notebooks"
 
 
@@ -68,6 +76,16 @@ def run_one(lesson: str, client_name: str, cell_timeout: int) -> dict:
         outcome.update(outcome="stall" if stalled else "slow", detail=str(error)[:300])
     except CellExecutionError as error:
         outcome.update(outcome="error", detail=str(error)[-300:])
+    else:
+        lag, cell = client.worst_reply_lag
+        outcome["reply_lag"] = round(lag, 1)
+        if lag > LATE_REPLY:  # finished, but only after its client sat on a waiting reply
+            outcome.update(
+                outcome="stall",
+                cell=cell,
+                detail=f"recovered: the reply of cell {cell} was taken {lag:.0f} s after the "
+                "kernel sent it",
+            )
     finally:
         outcome["seconds"] = round(time.perf_counter() - start, 1)
         running = [
@@ -75,7 +93,7 @@ def run_one(lesson: str, client_name: str, cell_timeout: int) -> dict:
             for i, cell in enumerate(nb.cells)
             if cell.cell_type == "code" and cell.get("execution_count") is None
         ]
-        if outcome["outcome"] != "ok" and running:
+        if outcome["outcome"] != "ok" and running and outcome["cell"] is None:
             outcome["cell"] = running[0]
     return outcome
 
@@ -88,6 +106,20 @@ def observed(client_class):
 
     class Observed(client_class):
         reply_waiting_at_timeout = None
+        worst_reply_lag = (0.0, None)  # (seconds, cell index): see async_execute_cell
+
+        async def async_execute_cell(self, cell, cell_index, *args, **kwargs):
+            """How late the client took the cell's reply: the kernel stamps the reply with the
+            time it sent it (``shell.execute_reply``, kept by ``record_timing``), the client
+            notes when it has it. A few seconds is the wait for the last outputs on iopub; a
+            lag near the cell timeout is a stalled client woken by its timeout's poll."""
+            result = await super().async_execute_cell(cell, cell_index, *args, **kwargs)
+            sent = cell.get("metadata", {}).get("execution", {}).get("shell.execute_reply")
+            if sent:
+                lag = (datetime.now(UTC) - datetime.fromisoformat(sent)).total_seconds()
+                if lag > self.worst_reply_lag[0]:
+                    self.worst_reply_lag = (lag, cell_index)
+            return result
 
         async def _async_handle_timeout(self, timeout, cell=None):
             socket = self.kc.shell_channel.socket
