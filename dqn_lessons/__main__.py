@@ -10,14 +10,19 @@
 
 from __future__ import annotations
 
-import argparse
-import shlex
-import sys
-import warnings
-from pathlib import Path
+if __name__ == "__main__":  # before anything loads torch (experiments.pin_numeric_paths says why)
+    from dqn_lessons.experiments import pin_numeric_paths
 
-from .config import PAPER_CONFIGS
-from .experiments import KNOWN_CONFIGS, SUITES
+    pin_numeric_paths()
+
+import argparse  # noqa: E402
+import shlex  # noqa: E402
+import sys  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from .config import PAPER_CONFIGS  # noqa: E402
+from .experiments import KNOWN_CONFIGS, SUITES  # noqa: E402
 
 
 def _command_line(argv: list[str]) -> str:

@@ -273,6 +273,54 @@ def _result_record(result, meta: dict) -> dict:
     }
 
 
+PINNED_PATHS = {"MKL_CBWR": "AVX2", "ATEN_CPU_CAPABILITY": "avx2"}
+"""The code paths :func:`pin_numeric_paths` asks MKL and torch for, by environment variable."""
+
+
+def _cpuinfo() -> dict:
+    """The first processor's fields of ``/proc/cpuinfo`` (empty where there is none)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as info:
+            text = info.read().split("\n\n")[0]
+    except OSError:
+        return {}
+    return {
+        key.strip(): value.strip()
+        for key, _, value in (line.partition(":") for line in text.splitlines())
+    }
+
+
+def pin_numeric_paths(environ=None, cpu_flags: str | None = None) -> dict:
+    """Ask MKL and torch for their AVX2 code paths on any x86-64 processor that has AVX2.
+
+    MKL and torch choose their vector code by the processor: AVX2 on one machine, AVX-512 on
+    another, and each path rounds in its own order, so one config and seed give two different
+    runs (a re-run on another machine parts after some ten thousand steps:
+    ``results/paper/README.md``). ``MKL_CBWR=AVX2`` (MKL's conditional numerical
+    reproducibility) and ``ATEN_CPU_CAPABILITY=avx2`` fix both to AVX2, which this machine
+    class uses anyway (the same numbers, bit for bit, with and without). They must be set before
+    torch is loaded: the command line calls this first, and every worker process of
+    :func:`default_executor` on start. A variable already set is left alone; on a processor
+    without AVX2 and FMA (or not x86-64) nothing is set.
+
+    Returns:
+        the variables (name → value) as they now are in ``environ``, or ``{}``.
+
+    >>> env = {}
+    >>> pin_numeric_paths(env, cpu_flags="fpu sse2 avx fma avx2")
+    {'MKL_CBWR': 'AVX2', 'ATEN_CPU_CAPABILITY': 'avx2'}
+    >>> pin_numeric_paths({}, cpu_flags="fpu sse2 avx")  # no AVX2: left to the libraries
+    {}
+    """
+    environ = os.environ if environ is None else environ
+    flags = set((cpu_flags if cpu_flags is not None else _cpuinfo().get("flags", "")).split())
+    if not {"avx2", "fma"} <= flags:
+        return {}
+    for name, value in PINNED_PATHS.items():
+        environ.setdefault(name, value)
+    return {name: environ[name] for name in PINNED_PATHS}
+
+
 def machine_record() -> dict:
     """The processor and numerical libraries a run was made with (``machine`` in a result file).
 
@@ -280,27 +328,28 @@ def machine_record() -> dict:
     (MKL) and torch's own kernels pick their vector code by the processor (AVX2, AVX-512, …),
     and each rounds in its own order. Over hundreds of thousands of steps one flipped argmax is
     enough for a run to part, so ``verify`` names both machines when a re-run differs.
+    ``pinned`` is what :func:`pin_numeric_paths` asked for (None where it did not).
 
     >>> sorted(machine_record())
-    ['cpu', 'cpu_capability', 'gymnasium', 'numpy', 'python', 'torch']
+    ['avx512', 'cpu', 'cpu_capability', 'cpu_id', 'gymnasium', 'numpy', 'pinned', 'python', 'torch']
     """
     import platform
 
     import gymnasium
     import torch
 
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as info:
-            cpu = next(
-                (line.split(":", 1)[1].strip() for line in info if line.startswith("model name")),
-                cpu,
-            )
-    except OSError:
-        pass
+    info = _cpuinfo()
     return {
-        "cpu": cpu,
+        "cpu": info.get("model name") or platform.processor() or platform.machine(),
+        "cpu_id": " ".join(
+            f"{key} {info[key]}"
+            for key in ("vendor_id", "cpu family", "model", "stepping")
+            if key in info
+        )
+        or None,
+        "avx512": "avx512f" in info.get("flags", "").split() if info else None,
         "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "pinned": {name: os.environ.get(name) for name in PINNED_PATHS},
         "torch": torch.__version__,
         "numpy": np.__version__,
         "gymnasium": gymnasium.__version__,
@@ -473,10 +522,13 @@ def _run_group(config: DQNConfig, seeds: Sequence[int], meta: dict) -> list[dict
 
 
 def default_executor(workers: int | None = None) -> concurrent.futures.Executor:
-    """Local worker processes (``spawn``: a clean interpreter each), one per core by default."""
+    """Local worker processes (``spawn``: a clean interpreter each), one per core by default,
+    each with MKL's and torch's code paths pinned (:func:`pin_numeric_paths`)."""
     workers = workers or os.cpu_count() or 1
     return concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn")
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=pin_numeric_paths,  # runs before the worker loads torch
     )
 
 
@@ -604,9 +656,12 @@ def _verify_group(config: DQNConfig, seeds: Sequence[int]) -> list[dict]:
 
 
 def _describe_machine(machine: Mapping) -> str:
+    pinned = machine.get("pinned") or {}
+    paths = ", ".join(f"{k}={v}" for k, v in pinned.items() if v) or "paths not pinned"
     return (
-        f"{machine.get('cpu')} ({machine.get('cpu_capability')}, torch {machine.get('torch')}, "
-        f"numpy {machine.get('numpy')}, gymnasium {machine.get('gymnasium')})"
+        f"{machine.get('cpu')} [{machine.get('cpu_id')}] ({machine.get('cpu_capability')}, "
+        f"{paths}, torch {machine.get('torch')}, numpy {machine.get('numpy')}, gymnasium "
+        f"{machine.get('gymnasium')})"
     )
 
 
@@ -615,10 +670,10 @@ def machine_difference(stored: Mapping | None, here: Mapping | None) -> str:
     mismatch: a different processor or library is a possible cause; the same one is not.
 
     >>> a = {"cpu": "Intel Xeon", "cpu_capability": "AVX512", "torch": "2.13.0+cpu"}
-    >>> machine_difference(a, a)
-    'made and re-run on the same kind of machine: the code gives different numbers'
-    >>> "made on Intel Xeon (AVX512, torch 2.13.0+cpu" in machine_difference(
-    ...     a, dict(a, cpu="AMD EPYC", cpu_capability="AVX2"))
+    >>> machine_difference(a, a).startswith("made and re-run on the same kind of machine")
+    True
+    >>> "made on Intel Xeon [None] (AVX512, paths not pinned, torch 2.13.0+cpu" in (
+    ...     machine_difference(a, dict(a, cpu="AMD EPYC", cpu_capability="AVX2")))
     True
     """
     if here is None:
@@ -628,9 +683,12 @@ def machine_difference(stored: Mapping | None, here: Mapping | None) -> str:
             "the file does not record its machine (made before result files did); a different "
             "processor or library version rounds differently, so this alone is no proof of a bug"
         )
-    keys = ("cpu", "cpu_capability", "torch", "numpy", "gymnasium")
+    keys = ("cpu", "cpu_id", "cpu_capability", "pinned", "torch", "numpy", "gymnasium")
     if all(stored.get(k) == here.get(k) for k in keys):
-        return "made and re-run on the same kind of machine: the code gives different numbers"
+        return (
+            "made and re-run on the same kind of machine (as far as the records tell): look "
+            "for a change in the code"
+        )
     return (
         f"made on {_describe_machine(stored)}, re-run on {_describe_machine(here)}: another "
         "processor or library rounds differently, so bitwise equality is not expected"

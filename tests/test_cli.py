@@ -159,17 +159,52 @@ def test_reproduce_refuses_a_dirty_tree(tmp_path, capsys, monkeypatch):
 
 
 def test_result_files_record_the_tree_state(grid):
-    from dqn_lessons.experiments import git_state, load_run, machine_record
+    from dqn_lessons.experiments import (
+        PINNED_PATHS,
+        git_state,
+        load_run,
+        machine_record,
+        pin_numeric_paths,
+    )
 
     meta = load_run(grid[0] / "cl1" / "seed-0000.json").meta
     commit, clean = git_state(exclude=grid[0])
     assert meta["git_commit"] == commit and meta["git_clean"] == clean
     assert meta["package_version"]
-    assert meta["machine"] == machine_record()
+    here = machine_record()
+    assert {k: v for k, v in meta["machine"].items() if k != "pinned"} == {
+        k: v for k, v in here.items() if k != "pinned"
+    }
+    # the grid's worker processes pinned MKL's and torch's code paths before loading torch
+    expected = PINNED_PATHS if pin_numeric_paths({}) else dict.fromkeys(PINNED_PATHS)
+    assert meta["machine"]["pinned"] == expected
 
 
-def test_verify_matches_and_catches_a_changed_file(grid_copy, capsys):
+def test_the_command_line_pins_the_code_paths_before_torch_loads(tmp_path):
+    """``python -m dqn_lessons`` sets the variables first thing, so a run in its own process
+    (``train``, ``verify --workers 1``) is pinned too; a variable the user set is kept."""
+    import os
+
+    from dqn_lessons.experiments import PINNED_PATHS, load_run, pin_numeric_paths
+
+    if not pin_numeric_paths({}):
+        pytest.skip("no AVX2 on this processor: nothing is pinned")
+    env = {k: v for k, v in os.environ.items() if k not in PINNED_PATHS}
+    env["MKL_CBWR"] = "COMPATIBLE"  # the user's choice wins
+    argv = ["train", "--config", "cl1", "--quick", "--out", str(tmp_path)]
+    subprocess.run([sys.executable, "-m", "dqn_lessons", *argv], env=env, check=True)
+    machine = load_run(tmp_path / "cl1" / "seed-0000.json").meta["machine"]
+    assert machine["pinned"] == {"MKL_CBWR": "COMPATIBLE", "ATEN_CPU_CAPABILITY": "avx2"}
+    assert machine["cpu_capability"] == "AVX2"
+
+
+def test_verify_matches_and_catches_a_changed_file(grid_copy, capsys, monkeypatch):
+    from dqn_lessons.experiments import pin_numeric_paths
+
     tmp_path = grid_copy
+    # as `python -m dqn_lessons verify` would have (main() runs in this process here)
+    for name, value in pin_numeric_paths({}).items():
+        monkeypatch.setenv(name, value)
     assert main(["verify", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
     assert "4 of 4 runs match exactly" in printed and printed.count("match:") == 4
@@ -191,7 +226,9 @@ def test_verify_matches_and_catches_a_changed_file(grid_copy, capsys):
     assert main(["verify", str(tmp_path), "--configs", "cl1"]) == 1
     printed = capsys.readouterr().out
     assert (
-        "made on Another CPU (AVX512" in printed and "bitwise equality is not expected" in printed
+        "made on Another CPU [" in printed
+        and "] (AVX512, MKL_CBWR=" in printed
+        and "bitwise equality is not expected" in printed
     )
     # a file from before machine records
     del record["machine"]
