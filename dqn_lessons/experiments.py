@@ -360,21 +360,22 @@ def machine_record() -> dict:
 def run_meta(command: str, out_dir: str | os.PathLike | None = None) -> dict:
     """What every result file records about how it was made: the package version, the git
     commit, whether the working tree was clean (``git_clean``; the results folder itself does
-    not count), the command and the machine (:func:`machine_record`)."""
+    not count) and the command. The machine (:func:`machine_record`) is added by whoever
+    trains the run: in a grid that is the worker, which may be another computer."""
     commit, clean = git_state(exclude=out_dir)
     return {
         "package_version": __version__,
         "git_commit": commit,
         "git_clean": clean,
         "command": command,
-        "machine": machine_record(),
     }
 
 
 def save_result(result, out_dir: str | os.PathLike, command: str) -> Path:
     """Write one :class:`~dqn_lessons.train.TrainResult` into a results folder (atomically)."""
     created = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    record = _result_record(result, {**run_meta(command, out_dir), "created": created})
+    meta = {**run_meta(command, out_dir), "machine": machine_record(), "created": created}
+    record = _result_record(result, meta)
     path = run_path(Path(out_dir), record["name"], record["seed"])
     write_atomically(path, record)
     return path
@@ -675,6 +676,9 @@ def machine_difference(stored: Mapping | None, here: Mapping | None) -> str:
     >>> "made on Intel Xeon [None] (AVX512, paths not pinned, torch 2.13.0+cpu" in (
     ...     machine_difference(a, dict(a, cpu="AMD EPYC", cpu_capability="AVX2")))
     True
+    >>> machine_difference(a, dict(a, cpu_id="GenuineIntel 6 85", pinned={})).startswith(
+    ...     "made and re-run on the same kind")  # keys the older file lacks do not count
+    True
     """
     if here is None:
         return ""
@@ -683,8 +687,14 @@ def machine_difference(stored: Mapping | None, here: Mapping | None) -> str:
             "the file does not record its machine (made before result files did); a different "
             "processor or library version rounds differently, so this alone is no proof of a bug"
         )
-    keys = ("cpu", "cpu_id", "cpu_capability", "pinned", "torch", "numpy", "gymnasium")
-    if all(stored.get(k) == here.get(k) for k in keys):
+    # Only what both records hold: a file made before a key was recorded (``cpu_id`` and
+    # ``pinned`` came later) is not "another machine" for lacking it.
+    keys = [
+        k
+        for k in ("cpu", "cpu_id", "cpu_capability", "pinned", "torch", "numpy", "gymnasium")
+        if k in stored and k in here
+    ]
+    if all(stored[k] == here[k] for k in keys):
         return (
             "made and re-run on the same kind of machine (as far as the records tell): look "
             "for a change in the code"

@@ -5,6 +5,7 @@ import sys
 import pytest
 
 from dqn_lessons.__main__ import main
+from dqn_lessons.experiments import load_run
 
 
 def test_help_for_every_command():
@@ -230,6 +231,12 @@ def test_verify_matches_and_catches_a_changed_file(grid_copy, capsys, monkeypatc
         and "] (AVX512, MKL_CBWR=" in printed
         and "bitwise equality is not expected" in printed
     )
+    # a file from before `cpu_id` and `pinned` were recorded is not "another machine" for it
+    here = load_run(tmp_path / "cl1" / "seed-0000.json").meta["machine"]
+    record["machine"] = {k: v for k, v in here.items() if k not in ("cpu_id", "pinned")}
+    path.write_text(json.dumps(record))
+    assert main(["verify", str(tmp_path), "--configs", "cl1"]) == 1
+    assert "same kind of machine" in capsys.readouterr().out
     # a file from before machine records
     del record["machine"]
     path.write_text(json.dumps(record))
