@@ -133,10 +133,19 @@ class SliceAdam:
         t = self.steps.clamp(min=1.0)  # slices that never stepped are masked out anyway
         step_size = (self.lr / (1.0 - self.beta1**t)).to(torch.float32)
         correction2_sqrt = (1.0 - self.beta2**t).sqrt().to(torch.float32)
+        every = bool(mask.all())
         for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq, strict=True):
             shape = (-1,) + (1,) * (p.dim() - 1)
-            keep = mask.view(shape)
             grad = p.grad
+            if every:
+                # Once every seed learns (almost all steps), the same operations in place:
+                # no masked copies, no new tensors, and bitwise the same numbers.
+                m.lerp_(grad, 1.0 - self.beta1)
+                v.mul_(self.beta2).add_((1.0 - self.beta2) * grad * grad)
+                denom = v.sqrt().div_(correction2_sqrt.view(shape)).add_(self.eps)
+                p.sub_((step_size.view(shape) * m).div_(denom))
+                continue
+            keep = mask.view(shape)
             new_m = m.lerp(grad, 1.0 - self.beta1)
             new_v = v * self.beta2 + (1.0 - self.beta2) * grad * grad
             denom = new_v.sqrt() / correction2_sqrt.view(shape) + self.eps
