@@ -121,6 +121,7 @@ class SliceAdam:
         self.steps = torch.zeros(n, dtype=torch.float64)
         self.exp_avg = [torch.zeros_like(p) for p in self.params]
         self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
+        self._scratch = [(torch.empty_like(p), torch.empty_like(p)) for p in self.params]
 
     def zero_grad(self, set_to_none: bool = True) -> None:
         for p in self.params:
@@ -134,16 +135,21 @@ class SliceAdam:
         step_size = (self.lr / (1.0 - self.beta1**t)).to(torch.float32)
         correction2_sqrt = (1.0 - self.beta2**t).sqrt().to(torch.float32)
         every = bool(mask.all())
-        for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq, strict=True):
+        for p, m, v, (a, b) in zip(
+            self.params, self.exp_avg, self.exp_avg_sq, self._scratch, strict=True
+        ):
             shape = (-1,) + (1,) * (p.dim() - 1)
             grad = p.grad
             if every:
-                # Once every seed learns (almost all steps), the same operations in place:
-                # no masked copies, no new tensors, and bitwise the same numbers.
+                # Once every seed learns (almost all steps), the same operations, in place and
+                # into two preallocated buffers: no masked copies, no new tensors (each would
+                # be a fresh allocation of the layer's size), and bitwise the same numbers.
                 m.lerp_(grad, 1.0 - self.beta1)
-                v.mul_(self.beta2).add_((1.0 - self.beta2) * grad * grad)
-                denom = v.sqrt().div_(correction2_sqrt.view(shape)).add_(self.eps)
-                p.sub_((step_size.view(shape) * m).div_(denom))
+                torch.mul(grad, 1.0 - self.beta2, out=a).mul_(grad)  # (1 − β2) g²
+                v.mul_(self.beta2).add_(a)
+                torch.sqrt(v, out=a).div_(correction2_sqrt.view(shape)).add_(self.eps)
+                torch.mul(m, step_size.view(shape), out=b).div_(a)
+                p.sub_(b)
                 continue
             keep = mask.view(shape)
             new_m = m.lerp(grad, 1.0 - self.beta1)
@@ -160,6 +166,7 @@ class SliceAdam:
         self.steps = self.steps[index].clone()
         self.exp_avg = [m[index].clone() for m in self.exp_avg]
         self.exp_avg_sq = [v[index].clone() for v in self.exp_avg_sq]
+        self._scratch = [(torch.empty_like(p), torch.empty_like(p)) for p in self.params]
 
 
 class _BatchedLearner:
