@@ -36,6 +36,26 @@ def test_shipped_table_is_rebuilt_from_the_shipped_runs(rebuilt):
     )
 
 
+def test_lesson_10s_shipped_tables_are_rebuilt_from_its_runs(tmp_path):
+    shipped = ROOT / "results" / "beyond"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        results = load_results(shipped)
+    assert results, "results/beyond holds no runs"
+    write_report(results, tmp_path)
+    rebuilt = (tmp_path / "table.md").read_text()
+    assert (shipped / "table.md").read_text() == rebuilt, (
+        "results/beyond/table.md differs from the report of its runs: run "
+        "python -m dqn_lessons report results/beyond"
+    )
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- beyond-table -->(.*?)<!-- /beyond-table -->", readme, re.S)
+    assert block, "README.md has no <!-- beyond-table --> block"
+    assert table_lines(block.group(1)) == table_lines(rebuilt), (
+        "README's lesson-10 table is not the one of results/beyond/table.md: copy it over"
+    )
+
+
 def test_readme_shows_the_shipped_table(rebuilt):
     readme = (ROOT / "README.md").read_text()
     block = re.search(r"<!-- results-table -->(.*?)<!-- /results-table -->", readme, re.S)
