@@ -122,6 +122,9 @@ class SliceAdam:
         self.exp_avg = [torch.zeros_like(p) for p in self.params]
         self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
         self._scratch = [(torch.empty_like(p), torch.empty_like(p)) for p in self.params]
+        self.in_place = True
+        """Whether a step in which every slice learns may run in place (bitwise the same
+        numbers as the masked update; False forces the masked one, which tests compare with)."""
 
     def zero_grad(self, set_to_none: bool = True) -> None:
         for p in self.params:
@@ -134,7 +137,7 @@ class SliceAdam:
         t = self.steps.clamp(min=1.0)  # slices that never stepped are masked out anyway
         step_size = (self.lr / (1.0 - self.beta1**t)).to(torch.float32)
         correction2_sqrt = (1.0 - self.beta2**t).sqrt().to(torch.float32)
-        every = bool(mask.all())
+        every = self.in_place and bool(mask.all())
         for p, m, v, (a, b) in zip(
             self.params, self.exp_avg, self.exp_avg_sq, self._scratch, strict=True
         ):

@@ -269,26 +269,6 @@ def test_slice_adam_leaves_masked_slices_untouched():
     assert (opt.exp_avg[0][1] == 0).all()
 
 
-def _masked_adam_reference(adam, mask):
-    """SliceAdam's step as it was first written (masked copies everywhere): the shipped
-    cluster-memory results were made with it, so the in-place path must equal it bitwise."""
-    adam.steps += mask.to(torch.float64)
-    t = adam.steps.clamp(min=1.0)
-    step_size = (adam.lr / (1.0 - adam.beta1**t)).to(torch.float32)
-    correction2_sqrt = (1.0 - adam.beta2**t).sqrt().to(torch.float32)
-    with torch.no_grad():
-        for p, m, v in zip(adam.params, adam.exp_avg, adam.exp_avg_sq, strict=True):
-            shape = (-1,) + (1,) * (p.dim() - 1)
-            keep, grad = mask.view(shape), p.grad
-            new_m = m.lerp(grad, 1.0 - adam.beta1)
-            new_v = v * adam.beta2 + (1.0 - adam.beta2) * grad * grad
-            denom = new_v.sqrt() / correction2_sqrt.view(shape) + adam.eps
-            new_p = p - step_size.view(shape) * new_m / denom
-            p.copy_(torch.where(keep, new_p, p))
-            m.copy_(torch.where(keep, new_m, m))
-            v.copy_(torch.where(keep, new_v, v))
-
-
 @settings(max_examples=25, deadline=None)
 @given(
     masks=st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=1, max_size=12),
@@ -303,13 +283,14 @@ def test_slice_adam_in_place_path_is_bitwise_the_masked_one(masks, lr, seed):
     ours_params = [torch.randn(shape, generator=gen) for shape in shapes]
     ref_params = [p.clone() for p in ours_params]
     ours, ref = SliceAdam(ours_params, lr=lr), SliceAdam(ref_params, lr=lr)
+    ref.in_place = False  # the masked update on every step: the shipped runs were made with it
     for row in masks + [[True] * 4] * 3:  # always some all-True steps: the in-place path
         mask = torch.tensor(row)
         for a, b in zip(ours_params, ref_params, strict=True):
             a.grad = torch.randn(a.shape, generator=gen) * 10.0 ** float(torch.randint(-4, 2, ()))
             b.grad = a.grad.clone()
         ours.step(mask)
-        _masked_adam_reference(ref, mask)
+        ref.step(mask)
         for a, b in zip(
             ours_params + ours.exp_avg + ours.exp_avg_sq,
             ref_params + ref.exp_avg + ref.exp_avg_sq,

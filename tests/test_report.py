@@ -18,6 +18,14 @@ def table_lines(text: str) -> list[str]:
     return [line for line in text.splitlines() if line.startswith("|")]
 
 
+def readme_table(marker: str) -> list[str]:
+    """The table lines between README's ``<!-- marker -->`` and ``<!-- /marker -->``."""
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(rf"<!-- {marker} -->(.*?)<!-- /{marker} -->", readme, re.S)
+    assert block, f"README.md has no <!-- {marker} --> block"
+    return table_lines(block.group(1))
+
+
 @pytest.fixture(scope="module")
 def rebuilt(tmp_path_factory):
     """table.md rebuilt from the shipped JSON files (figures too, into a temporary folder)."""
@@ -48,19 +56,13 @@ def test_lesson_10s_shipped_tables_are_rebuilt_from_its_runs(tmp_path):
         "results/beyond/table.md differs from the report of its runs: run "
         "python -m dqn_lessons report results/beyond"
     )
-    readme = (ROOT / "README.md").read_text()
-    block = re.search(r"<!-- beyond-table -->(.*?)<!-- /beyond-table -->", readme, re.S)
-    assert block, "README.md has no <!-- beyond-table --> block"
-    assert table_lines(block.group(1)) == table_lines(rebuilt), (
+    assert readme_table("beyond-table") == table_lines(rebuilt), (
         "README's lesson-10 table is not the one of results/beyond/table.md: copy it over"
     )
 
 
 def test_readme_shows_the_shipped_table(rebuilt):
-    readme = (ROOT / "README.md").read_text()
-    block = re.search(r"<!-- results-table -->(.*?)<!-- /results-table -->", readme, re.S)
-    assert block, "README.md has no <!-- results-table --> block"
-    assert table_lines(block.group(1)) == table_lines(rebuilt), (
+    assert readme_table("results-table") == table_lines(rebuilt), (
         "README's results table is not the one of results/paper/table.md: copy it over"
     )
 
