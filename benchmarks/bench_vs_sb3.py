@@ -13,7 +13,11 @@ Goals (issue #4): ``train`` ≥ 2× faster than SB3 per env step; ``train_many``
 RL Baselines3 Zoo's tuned settings (:func:`dqn_lessons.config.zoo_config`: a 2 × 256 MLP,
 batch 128, Huber loss, clipping at 10, ``train_freq`` × ``gradient_steps``): SB3 with exactly
 the Zoo's values, beside ``train`` and ``train_many`` with S = 10 (the grid's group) on the
-same task (goal: ≥ 2× faster per env step).
+same task (goal: ≥ 2× faster per env step). Its last column is a floor: a bare torch gradient
+step at the Zoo's sizes (target forward, forward, Huber, backward, clipping, fused Adam, one
+thread, no environment, no memory), times the Zoo's gradient steps per env step. No
+implementation of those settings can be faster per env step than that on one core, so
+SB3 / floor is the largest speed-up one seed at a time could reach.
 
     pip install -r benchmarks/requirements.txt   # stable-baselines3, pandas
     python benchmarks/bench_vs_sb3.py [--steps N] [--tasks all]
@@ -120,16 +124,74 @@ def time_task(task: str, steps: int, n_seeds: int | None = None) -> float:
     return (time.perf_counter() - start) / sum(r.steps for r in results)
 
 
+def time_gradient_floor(task: str, n_steps: int = 500) -> float:
+    """Seconds per env step of bare gradient steps at the Zoo's sizes for ``task``, 1 thread.
+
+    One step: the target net's forward pass on the next states, the online net's on the
+    states, the Huber loss of the TD errors, backward, clipping the norm at 10, fused Adam.
+    Random inputs of the task's shapes; no environment, no memory, no exploration.
+    """
+    spec = TASKS[task]
+    _, _, lr, batch, _, _, gamma, _, freq, grad, _, _ = ZOO_HYPERPARAMETERS[spec.env_id]
+    grad = freq if grad == -1 else grad
+    env = make_env(spec.env_id)
+    state_dim, n_actions = env.observation_space.shape[0], int(env.action_space.n)
+    env.close()
+    generator = torch.Generator().manual_seed(0)
+
+    def mlp() -> torch.nn.Module:
+        return torch.nn.Sequential(
+            torch.nn.Linear(state_dim, 256),
+            torch.nn.ReLU(),
+            torch.nn.Linear(256, 256),
+            torch.nn.ReLU(),
+            torch.nn.Linear(256, n_actions),
+        )
+
+    with torch_threads(1):
+        online, target = mlp(), mlp()
+        target.load_state_dict(online.state_dict())
+        optimizer = torch.optim.Adam(online.parameters(), lr=lr, fused=True)
+        states = torch.randn(batch, state_dim, generator=generator)
+        next_states = torch.randn(batch, state_dim, generator=generator)
+        actions = torch.randint(n_actions, (batch, 1), generator=generator)
+        rewards = torch.randn(batch, generator=generator)
+        done = torch.zeros(batch)
+
+        def step() -> None:
+            with torch.no_grad():
+                y = rewards + gamma * (1 - done) * target(next_states).max(1).values
+            q = online(states).gather(1, actions).squeeze(1)
+            loss = torch.nn.functional.smooth_l1_loss(q, y)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(online.parameters(), 10.0)
+            optimizer.step()
+
+        for _ in range(50):  # warm-up: allocator, Adam's state
+            step()
+        start = time.perf_counter()
+        for _ in range(n_steps):
+            step()
+        per_gradient_step = (time.perf_counter() - start) / n_steps
+    return per_gradient_step * grad / freq
+
+
 def bench_tasks(tasks: list[str], steps: int) -> None:
     print(f"\nlesson 10's tasks at the Zoo's settings, {steps} env steps per run")
-    print(f"{'task':12s} {'SB3 ms/step':>12s} {'train':>16s} {'train_many S=10':>20s}")
+    print(
+        f"{'task':12s} {'SB3 ms/step':>12s} {'train':>16s} {'train_many S=10':>20s} "
+        f"{'floor (SB3/floor)':>20s}"
+    )
     for task in tasks:
         sb3 = min(time_sb3_task(task, steps, t) for t in sorted({1, torch.get_num_threads()}))
         one = time_task(task, steps)
         many = time_task(task, steps, n_seeds=10)
+        floor = time_gradient_floor(task)
         print(
             f"{task:12s} {sb3 * 1e3:12.3f} {one * 1e3:8.3f} ({sb3 / one:4.2f}x) "
-            f"{many * 1e3:11.3f} ({sb3 / many:4.2f}x)   goal >= 2x"
+            f"{many * 1e3:11.3f} ({sb3 / many:4.2f}x) {floor * 1e3:11.3f} ({sb3 / floor:4.2f}x)"
+            "   goal >= 2x"
         )
 
 
