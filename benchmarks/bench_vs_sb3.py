@@ -124,12 +124,14 @@ def time_task(task: str, steps: int, n_seeds: int | None = None) -> float:
     return (time.perf_counter() - start) / sum(r.steps for r in results)
 
 
-def time_gradient_floor(task: str, n_steps: int = 500) -> float:
+def time_gradient_floor(task: str, n_steps: int = 200, repeats: int = 5) -> float:
     """Seconds per env step of bare gradient steps at the Zoo's sizes for ``task``, 1 thread.
 
     One step: the target net's forward pass on the next states, the online net's on the
     states, the Huber loss of the TD errors, backward, clipping the norm at 10, fused Adam.
-    Random inputs of the task's shapes; no environment, no memory, no exploration.
+    Random inputs of the task's shapes; no environment, no memory, no exploration. The
+    figure is the fastest of ``repeats`` blocks of ``n_steps`` steps (as :mod:`timeit`
+    advises: a slower block measures the machine's other work, not the floor).
     """
     spec = TASKS[task]
     _, _, lr, batch, _, _, gamma, _, freq, grad, _, _ = ZOO_HYPERPARAMETERS[spec.env_id]
@@ -170,11 +172,13 @@ def time_gradient_floor(task: str, n_steps: int = 500) -> float:
 
         for _ in range(50):  # warm-up: allocator, Adam's state
             step()
-        start = time.perf_counter()
-        for _ in range(n_steps):
-            step()
-        per_gradient_step = (time.perf_counter() - start) / n_steps
-    return per_gradient_step * grad / freq
+        blocks = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            for _ in range(n_steps):
+                step()
+            blocks.append((time.perf_counter() - start) / n_steps)
+    return min(blocks) * grad / freq
 
 
 def bench_tasks(tasks: list[str], steps: int) -> None:
