@@ -28,6 +28,8 @@ comparisons of lessons 08–10.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import time
 from collections.abc import Sequence
 from dataclasses import replace
@@ -48,6 +50,42 @@ __all__ = ["BatchedQNetwork", "SliceAdam", "train_many"]
 
 BIAS_PAD = 16
 """Biases are stored padded to a multiple of this many values per seed (see BatchedQNetwork)."""
+
+TRIM_EVERY = 500
+"""Steps of a group between two calls of :func:`release_free_memory` in ``train_many``."""
+
+
+def _load_malloc_trim():
+    """glibc's ``malloc_trim``, or None where the C library has none (macOS, Windows, musl)."""
+    name = ctypes.util.find_library("c")
+    try:
+        trim = ctypes.CDLL(name).malloc_trim if name else None
+    except (OSError, AttributeError):
+        return None
+    if trim is not None:
+        trim.argtypes, trim.restype = [ctypes.c_size_t], ctypes.c_int
+    return trim
+
+
+_MALLOC_TRIM = _load_malloc_trim()
+
+
+def release_free_memory() -> bool:
+    """Give the C heap's free pages back to the system (glibc's ``malloc_trim(0)``).
+
+    Why ``train_many`` needs it: on LunarLander, Box2D's many small allocations land between
+    the megabyte-sized tensors of a batched gradient step, so the freed space of those tensors
+    is split up by small blocks and the next step's tensors no longer fit in it; glibc's heap
+    grows instead, by about 0.3 MB per step with 10 seeds (18 GB after 170 000 steps of one
+    worker, when the machine ran out of memory). Trimming every :data:`TRIM_EVERY` steps
+    returns the free pages inside the heap, and the resident size stays flat, at no measurable
+    cost in speed (``benchmarks/bench_heap_growth.py``). Returns whether anything was
+    released; a no-op returning False where the C library has no ``malloc_trim``.
+
+    >>> isinstance(release_free_memory(), bool)
+    True
+    """
+    return bool(_MALLOC_TRIM(0)) if _MALLOC_TRIM is not None else False
 
 
 class BatchedQNetwork(nn.Module):
@@ -446,6 +484,8 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
                     finished.append(i)
         if finished:
             active = _retire(active, finished, learner, start_time)
+        if total_steps % TRIM_EVERY == 0:
+            release_free_memory()
         bar.update(1)
     # stopped by max_steps: the running episodes are not counted
     _retire(active, list(range(len(active))), learner, start_time)

@@ -332,3 +332,30 @@ def test_a_lesson_10_seed_alone_equals_the_seed_in_any_group(name, small_zoo):
     np.testing.assert_array_equal(together.scores, alone.scores)
     np.testing.assert_array_equal(together.epsilons, alone.epsilons)
     np.testing.assert_array_equal(together.losses, alone.losses)
+
+
+def test_train_many_trims_the_heap_every_trim_every_steps(monkeypatch):
+    """train_many hands the C heap's free pages back every TRIM_EVERY steps of the group (on
+    LunarLander the heap otherwise grew until the machine ran out of memory), and trimming
+    changes no number."""
+    import dqn_lessons.batched as batched
+
+    config = replace(PAPER_CONFIGS["cl1"], **TINY)
+    untrimmed = train_many(config, [0, 1], progress=False)
+    calls = []
+    monkeypatch.setattr(batched, "TRIM_EVERY", 100)
+    monkeypatch.setattr(batched, "release_free_memory", lambda: calls.append(1) or True)
+    trimmed = train_many(config, [0, 1], progress=False)
+    assert len(calls) == TINY["max_steps"] // 100
+    for a, b in zip(untrimmed, trimmed, strict=True):
+        np.testing.assert_array_equal(a.scores, b.scores)
+        np.testing.assert_array_equal(a.losses, b.losses)
+
+
+def test_release_free_memory_reports_whether_it_released():
+    from dqn_lessons.batched import _MALLOC_TRIM, release_free_memory
+
+    released = release_free_memory()
+    assert isinstance(released, bool)
+    if _MALLOC_TRIM is None:
+        assert released is False
