@@ -1,8 +1,9 @@
 """The resident memory of ``train_many`` on LunarLander, with and without heap trimming.
 
 On LunarLander the C heap of a ``train_many`` process grew by about 0.3 MB per step with 10
-seeds until the machine ran out of memory (Box2D's small allocations split up the space the
-batched gradient step's tensors free; see :func:`dqn_lessons.batched.release_free_memory`).
+seeds until the machine ran out of memory (most likely fragmentation: Box2D's small allocations
+split up the space the batched gradient step's tensors free; see
+:func:`dqn_lessons.batched.release_free_memory`).
 ``train_many`` now calls glibc's ``malloc_trim`` every ``TRIM_EVERY`` steps. This script runs
 the same group twice, each in a fresh process so that each starts from a clean heap: once as
 shipped and once with the trimming switched off, and prints the growth of the resident size

@@ -73,14 +73,16 @@ _MALLOC_TRIM = _load_malloc_trim()
 def release_free_memory() -> bool:
     """Give the C heap's free pages back to the system (glibc's ``malloc_trim(0)``).
 
-    Why ``train_many`` needs it: on LunarLander, Box2D's many small allocations land between
-    the megabyte-sized tensors of a batched gradient step, so the freed space of those tensors
-    is split up by small blocks and the next step's tensors no longer fit in it; glibc's heap
-    grows instead, by about 0.3 MB per step with 10 seeds (18 GB after 170 000 steps of one
-    worker, when the machine ran out of memory). Trimming every :data:`TRIM_EVERY` steps
-    returns the free pages inside the heap, and the resident size stays flat, at no measurable
-    cost in speed (``benchmarks/bench_heap_growth.py``). Returns whether anything was
-    released; a no-op returning False where the C library has no ``malloc_trim``.
+    Why ``train_many`` needs it: on LunarLander with 10 seeds the C heap grew by about 0.3 MB
+    per step (18 GB after 170 000 steps of one grid worker, when the machine ran out of
+    memory); on Acrobot it does not. Fragmentation is the likeliest cause: Box2D's small
+    allocations land in the space the megabyte-sized tensors of a batched gradient step free,
+    the next step's tensors no longer fit there, and glibc grows the heap instead. The growth
+    goes away when every large tensor gets its own mapping (``mallopt(M_MMAP_THRESHOLD, ...)``
+    at 128 KiB or 1 MiB, but 1.4–1.7 × slower) and when the free pages inside the heap are
+    given back, which is what trimming every :data:`TRIM_EVERY` steps does, at about the
+    same speed (``benchmarks/bench_heap_growth.py``). Returns whether anything was released; a no-op
+    returning False where the C library has no ``malloc_trim``.
 
     >>> isinstance(release_free_memory(), bool)
     True
