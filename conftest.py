@@ -20,12 +20,20 @@
 
 from __future__ import annotations
 
-import os
-import pathlib
-import sys
-import time
+# As the command line does first (dqn_lessons/__main__.py), before anything loads torch: ask MKL
+# and torch for their AVX2 code paths (experiments.pin_numeric_paths says why). Otherwise, on an
+# AVX-512 processor, this process's torch takes AVX-512 while the CLI processes a test starts take
+# AVX2, and a test that compares a run made by the CLI with one made here compares two machines.
+from dqn_lessons.experiments import pin_numeric_paths  # noqa: I001
 
-import pytest
+pin_numeric_paths()
+
+import os  # noqa: E402
+import pathlib  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import pytest  # noqa: E402
 
 ROOT = pathlib.Path(__file__).parent
 sys.path.insert(0, str(ROOT / "tests"))  # the widget checks of tests/test_widgets.py
