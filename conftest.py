@@ -24,7 +24,7 @@ from __future__ import annotations
 # and torch for their AVX2 code paths (experiments.pin_numeric_paths says why). Otherwise, on an
 # AVX-512 processor, this process's torch takes AVX-512 while the CLI processes a test starts take
 # AVX2, and a test that compares a run made by the CLI with one made here compares two machines.
-from dqn_lessons.experiments import pin_numeric_paths  # noqa: I001
+from dqn_lessons.experiments import pin_numeric_paths
 
 pin_numeric_paths()
 

@@ -9,7 +9,8 @@ the same group twice, each in a fresh process so that each starts from a clean h
 shipped and once with the trimming switched off, and prints the growth of the resident size
 and the time per step of each, and their ratios.
 
-    python benchmarks/bench_heap_growth.py [--steps 3000] [--seeds 10] [--config lunarlander_uniform]
+    python benchmarks/bench_heap_growth.py [--steps 3000] [--seeds 10]
+        [--config lunarlander_uniform]
 """
 
 from __future__ import annotations

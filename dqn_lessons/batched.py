@@ -58,12 +58,13 @@ TRIM_EVERY = 500
 def _load_malloc_trim():
     """glibc's ``malloc_trim``, or None where the C library has none (macOS, Windows, musl)."""
     name = ctypes.util.find_library("c")
+    if name is None:
+        return None
     try:
-        trim = ctypes.CDLL(name).malloc_trim if name else None
+        trim = ctypes.CDLL(name).malloc_trim
     except (OSError, AttributeError):
         return None
-    if trim is not None:
-        trim.argtypes, trim.restype = [ctypes.c_size_t], ctypes.c_int
+    trim.argtypes, trim.restype = [ctypes.c_size_t], ctypes.c_int
     return trim
 
 
@@ -81,8 +82,8 @@ def release_free_memory() -> bool:
     goes away when every large tensor gets its own mapping (``mallopt(M_MMAP_THRESHOLD, ...)``
     at 128 KiB or 1 MiB, but 1.4–1.7 × slower) and when the free pages inside the heap are
     given back, which is what trimming every :data:`TRIM_EVERY` steps does, at about the
-    same speed (``benchmarks/bench_heap_growth.py``). Returns whether anything was released; a no-op
-    returning False where the C library has no ``malloc_trim``.
+    same speed (``benchmarks/bench_heap_growth.py``). Returns whether anything was released;
+    a no-op returning False where the C library has no ``malloc_trim``.
 
     >>> isinstance(release_free_memory(), bool)
     True

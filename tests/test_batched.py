@@ -341,13 +341,13 @@ def test_train_many_trims_the_heap_every_trim_every_steps(monkeypatch):
     import dqn_lessons.batched as batched
 
     config = replace(PAPER_CONFIGS["cl1"], **TINY)
-    untrimmed = train_many(config, [0, 1], progress=False)
-    calls = []
     monkeypatch.setattr(batched, "TRIM_EVERY", 100)
+    trimmed = train_many(config, [0, 1], progress=False)  # glibc's malloc_trim, 15 times
+    calls = []  # the same run again, with the trim replaced by a counter that releases nothing
     monkeypatch.setattr(batched, "release_free_memory", lambda: calls.append(1) or True)
-    trimmed = train_many(config, [0, 1], progress=False)
+    untrimmed = train_many(config, [0, 1], progress=False)
     assert len(calls) == TINY["max_steps"] // 100
-    for a, b in zip(untrimmed, trimmed, strict=True):
+    for a, b in zip(trimmed, untrimmed, strict=True):
         np.testing.assert_array_equal(a.scores, b.scores)
         np.testing.assert_array_equal(a.losses, b.losses)
 
