@@ -21,7 +21,7 @@ import subprocess
 import sys
 
 CHILD = r"""
-import json, sys, time
+import json, os, sys, time
 from dataclasses import replace
 import dqn_lessons.batched as batched
 from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS
@@ -33,7 +33,7 @@ if not trim:
 
 def rss_mib():
     with open("/proc/self/statm") as statm:
-        return int(statm.read().split()[1]) * 4096 / 2**20
+        return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
 config = replace(BEYOND_CARTPOLE_CONFIGS[name], max_steps=steps)
