@@ -74,7 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
         choices=list(SUITES),
         default="paper",
         help="the default configs and folder: 'paper' (Table 1, results/paper) or 'beyond' "
-        "(lesson 10: Acrobot, MountainCar, LunarLander × 8 memories, results/beyond)",
+        "(lesson 10: Acrobot, MountainCar, LunarLander × 8 memories, results/beyond) or "
+        "'slow_per' (lesson 10's follow-up: LunarLander's uniform and prioritized replay at a "
+        "quarter of the learning rate, results/slow_per)",
     )
     rep.add_argument(
         "--configs",

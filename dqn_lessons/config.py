@@ -27,6 +27,7 @@ __all__ = [
     "BEYOND_CONFIGS",
     "BEYOND_CARTPOLE_CONFIGS",
     "BEYOND_MEMORIES",
+    "SLOW_PER_CONFIGS",
     "ZOO_SOURCE",
     "ZOO_HYPERPARAMETERS",
     "zoo_config",
@@ -512,3 +513,27 @@ BEYOND_CARTPOLE_CONFIGS: dict[str, DQNConfig] = {
 }
 """Lesson 10's grid: each of :data:`ZOO_HYPERPARAMETERS`' environments × each of :data:`BEYOND_MEMORIES`,
 named ``<task>_<memory>`` (``acrobot_uniform``, ``lunarlander_norm8_std``, …)."""
+
+SLOW_PER_FACTOR = 4
+"""Schaul et al. (2016, §4) lower DQN's step size by this factor for prioritized replay: its
+samples have larger TD errors, so its gradient steps are larger."""
+
+SLOW_PER_CONFIGS: dict[str, DQNConfig] = {
+    f"lunarlander_{memory}_lr4": replace(
+        BEYOND_CARTPOLE_CONFIGS[f"lunarlander_{memory}"],
+        name=f"lunarlander_{memory}_lr4",
+        learning_rate=BEYOND_CARTPOLE_CONFIGS[f"lunarlander_{memory}"].learning_rate
+        / SLOW_PER_FACTOR,
+    )
+    for memory in ("uniform", "per")
+}
+"""Lesson 10's follow-up: is prioritized replay's loss on LunarLander its step size?
+
+The grid's LunarLander runs with the Zoo's learning rate (6.3e-4, tuned for uniform replay);
+these two run with a quarter of it, as Schaul et al. did for PER — prioritized replay, and
+uniform replay as its control (a lower rate could help or hurt every memory). Everything else,
+seeds included, is the grid's. ``reproduce --suite slow_per`` writes them to ``results/slow_per``.
+
+>>> {name: config.learning_rate for name, config in SLOW_PER_CONFIGS.items()}
+{'lunarlander_uniform_lr4': 0.0001575, 'lunarlander_per_lr4': 0.0001575}
+"""

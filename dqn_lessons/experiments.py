@@ -48,15 +48,28 @@ from .config import (
     BEYOND_CONFIGS,
     PAPER_CONFIGS,
     PAPER_TEXT_CONFIGS,
+    SLOW_PER_CONFIGS,
     DQNConfig,
 )
 from .seeding import check_seeds
 
-KNOWN_CONFIGS = {**PAPER_CONFIGS, **PAPER_TEXT_CONFIGS, **BEYOND_CONFIGS, **BEYOND_CARTPOLE_CONFIGS}
+KNOWN_CONFIGS = {
+    **PAPER_CONFIGS,
+    **PAPER_TEXT_CONFIGS,
+    **BEYOND_CONFIGS,
+    **BEYOND_CARTPOLE_CONFIGS,
+    **SLOW_PER_CONFIGS,
+}
+"""Every config the runner knows by name: Table 1's seven, the text's modE, lesson 09's, lesson
+10's grid and its follow-up."""
 
-SUITES = {"paper": list(PAPER_CONFIGS), "beyond": list(BEYOND_CARTPOLE_CONFIGS)}
-"""``reproduce --suite``: Table 1 of the paper (lesson 08), or lesson 10's tasks × memories."""
-"""Every config the runner knows by name: Table 1's seven, the text's modE and lesson 09's."""
+SUITES = {
+    "paper": list(PAPER_CONFIGS),
+    "beyond": list(BEYOND_CARTPOLE_CONFIGS),
+    "slow_per": list(SLOW_PER_CONFIGS),
+}
+"""``reproduce --suite``: Table 1 of the paper (lesson 08), lesson 10's tasks × memories, or
+lesson 10's follow-up (LunarLander's uniform and prioritized replay at a quarter of the rate)."""
 
 __all__ = [
     "SCORED_EPISODES",

@@ -180,6 +180,21 @@ def test_beyond_cartpole_grid_varies_only_the_memory():
         assert config.memory_size == base.memory_size
 
 
+def test_slow_per_follow_up_changes_only_the_learning_rate():
+    from dqn_lessons.config import SLOW_PER_CONFIGS
+
+    assert set(SLOW_PER_CONFIGS) == {"lunarlander_uniform_lr4", "lunarlander_per_lr4"}
+    for name, config in SLOW_PER_CONFIGS.items():
+        base = BEYOND_CARTPOLE_CONFIGS[name.removesuffix("_lr4")]
+        differing = {
+            f.name
+            for f in dataclasses.fields(config)
+            if getattr(config, f.name) != getattr(base, f.name)
+        }
+        assert config.name == name and differing == {"name", "learning_rate"}
+        assert config.learning_rate * 4 == pytest.approx(base.learning_rate)
+
+
 @pytest.mark.parametrize(
     "changes, parameter",
     [
