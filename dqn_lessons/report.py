@@ -36,7 +36,8 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
     """Write ``table.md`` and the figures of :data:`FIGURES` (those the runs allow) to
     ``out_dir``; return the table. Lesson 10's runs (other tasks than CartPole) get
     :func:`dqn_lessons.tasks.write_tasks_report` instead (``baseline`` is then each task's
-    uniform memory).
+    uniform memory), and its learning-rate follow-up
+    :func:`dqn_lessons.tasks.write_follow_up_report`.
 
     Raises:
         ValueError: if ``baseline`` has no runs, or a run has no scored episode.
@@ -44,9 +45,12 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
     if results and not any(
         run.config.scores_by_length for runs in results.values() for run in runs
     ):
-        from .tasks import write_tasks_report  # lesson 10's runs: one table per task
+        from .config import SLOW_PER_CONFIGS
+        from .tasks import write_follow_up_report, write_tasks_report
 
-        return write_tasks_report(results, out_dir)
+        if set(results) <= set(SLOW_PER_CONFIGS):  # lesson 10's learning-rate follow-up
+            return write_follow_up_report(results, out_dir)
+        return write_tasks_report(results, out_dir)  # lesson 10's runs: one table per task
     if baseline not in results:
         raise ValueError(f"baseline {baseline!r} has no runs; configs: {', '.join(results)}")
     out_dir = Path(out_dir)

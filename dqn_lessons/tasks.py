@@ -14,7 +14,9 @@ gymnasium's ``reward_threshold`` for the task — the score at which it counts a
 :func:`summarise_tasks` gives, per task, the rows of :func:`dqn_lessons.stats.summarise`
 (bootstrap CIs of the mean and IQM, the difference to the uniform memory, the probability of
 improvement); :func:`write_tasks_report` writes them as ``table.md`` with the summary figure
-(``python -m dqn_lessons report results/beyond``).
+(``python -m dqn_lessons report results/beyond``). :func:`write_follow_up_report` does the same
+for the learning-rate follow-up (:data:`~dqn_lessons.config.SLOW_PER_CONFIGS`,
+``results/slow_per``).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from .config import BEYOND_MEMORIES, ZOO_SOURCE
+from .config import BEYOND_MEMORIES, SLOW_PER_CONFIGS, SLOW_PER_FACTOR, ZOO_SOURCE
 from .envs import make_env
 from .seeding import as_generator, child_seed
 from .stats import COLLAPSED, COLLAPSED_NOTE, Row, format_table, summarise
@@ -40,6 +42,7 @@ __all__ = [
     "random_policy_score",
     "split_name",
     "summarise_tasks",
+    "write_follow_up_report",
     "write_tasks_report",
 ]
 
@@ -201,4 +204,50 @@ def write_tasks_report(results, out_dir: str | os.PathLike) -> str:
         figure = plot_task_summary(summarise_tasks(scores, normalised=True))
         figure.savefig(out_dir / "summary.png", bbox_inches="tight")
         plt.close(figure)
+    return text
+
+
+def write_follow_up_report(results, out_dir: str | os.PathLike) -> str:
+    """Write ``table.md`` for runs of :data:`~dqn_lessons.config.SLOW_PER_CONFIGS` (the
+    learning-rate follow-up) to ``out_dir`` and return it: one table, against
+    ``lunarlander_uniform_lr4`` (the same rate) when it has runs. Lesson 10 sets these runs
+    beside the grid's, against the grid's uniform memory.
+
+    Raises:
+        ValueError: if a config is not one of the follow-up's.
+    """
+    out_dir = Path(out_dir)
+    unknown = sorted(set(results) - set(SLOW_PER_CONFIGS))
+    if unknown:
+        raise ValueError(
+            f"results must hold only configs of {tuple(SLOW_PER_CONFIGS)}, got {unknown}"
+        )
+    scores = results.scores()
+    order = [name for name in SLOW_PER_CONFIGS if name in scores]
+    baseline = "lunarlander_uniform_lr4" if "lunarlander_uniform_lr4" in scores else None
+    rows = summarise({name: scores[name] for name in order}, baseline=baseline)
+    runs = sum(len(r) for r in results.values())
+    steps = sum(run.steps for rs in results.values() for run in rs)
+    env_id = next(iter(SLOW_PER_CONFIGS.values())).env_id
+    rate = next(iter(SLOW_PER_CONFIGS.values())).learning_rate
+    lines = [
+        f"# Lesson 10's follow-up: {runs} runs ({steps:,} environment steps)",
+        "",
+        f"{env_id} with the grid's settings ({ZOO_SOURCE}) except the learning rate: "
+        f"{rate:g}, the Zoo's divided by {SLOW_PER_FACTOR}, as Schaul et al. (2016) lower it "
+        "for prioritized replay. The same seeds as results/beyond. Run score = mean return of "
+        "the run's last 100 episodes; 95 % bootstrap CIs over seeds (BCa); P(better) against "
+        "the uniform memory at the same rate.",
+        "",
+        f"## {env_id} (random policy {random_policy_score(env_id):.1f}, solved at "
+        f"{TASKS['lunarlander'].solved:g})",
+        "",
+        format_table(rows),
+        "",
+    ]
+    text = "\n".join(lines)
+    if COLLAPSED in text:
+        text += f"\n{COLLAPSED_NOTE}\n"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "table.md").write_text(text)
     return text

@@ -264,3 +264,85 @@ def test_training_returns_draw_each_task(fast_random_scores):
     ]
     with pytest.raises(ValueError, match="at least one"):
         lesson10.plot_training_returns({})
+
+
+def _run(seed, score, episodes=120, loss=1.0):
+    returns = [score] * episodes
+    return SimpleNamespace(seed=seed, score=score, scores=returns, losses=[loss] * episodes)
+
+
+def test_runs_below_random_are_listed_worst_first_across_tasks(fast_random_scores):
+    # normalised on each task's own scale: Acrobot's (-300 random, -100 solved) unit is 200,
+    # LunarLander's (-300, 200) is 500, so -500 on Acrobot (-1.0) is worse than -700 there (-0.8)
+    runs = {
+        "acrobot_uniform": [_run(0, -500.0), _run(1, -90.0)],
+        "lunarlander_per_lr4": [_run(0, -700.0), _run(1, -299.0), _run(2, -300.0)],
+    }
+    found = lesson10.runs_below_random(runs)
+    assert [(name, run.seed) for name, run in found] == [
+        ("acrobot_uniform", 0),
+        ("lunarlander_per_lr4", 0),
+    ]  # -299 is above the random -300, and a tie (-300) is not below it
+    assert lesson10.runs_below_random({"acrobot_uniform": [_run(0, -90.0)]}) == []
+
+
+def test_runs_below_random_refuses_a_name_without_a_task():
+    with pytest.raises(ValueError, match="name must start with a task"):
+        lesson10.runs_below_random({"cl1": [_run(0, 10.0)]})
+
+
+def test_describe_collapse_reads_the_best_window_and_the_loss_rise(fast_random_scores):
+    run = SimpleNamespace(
+        seed=5,
+        score=-600.0,
+        scores=[-200.0] * 100 + [50.0] * 100 + [-600.0] * 100,
+        losses=[float("nan")] * 10 + [2.0] * 200 + [80.0] * 90,
+    )
+    line = lesson10.describe_collapse("lunarlander_norm4", run)
+    assert line.startswith("lunarlander_norm4 seed 5: score -600.0 (random policy -300.0); 300")
+    assert "best 100-episode mean 50.0 (episodes 101–200)" in line
+    assert "TD loss peaks at 40× its mean over the first 100 learning episodes" in line
+    short = SimpleNamespace(seed=0, score=-400.0, scores=[-400.0] * 30, losses=[1.0] * 30)
+    line = lesson10.describe_collapse("lunarlander_norm4", short)
+    assert "best" not in line and "TD loss" not in line  # too few episodes to say either
+
+
+def test_collapsed_runs_are_drawn_against_the_uniform_runs(fast_random_scores):
+    runs = {
+        "lunarlander_uniform": [_run(0, 100.0), _run(1, 120.0)],
+        "lunarlander_norm4": [_run(5, -600.0, episodes=300, loss=20.0)],
+        "acrobot_rec8": [_run(2, -400.0)],
+    }
+    picked = lesson10.runs_below_random(runs)
+    figure = lesson10.plot_collapsed_runs(runs, picked)
+    assert isinstance(figure, Figure)
+    axes = figure.axes
+    assert len(axes) == 4  # two tasks: returns above, losses below
+    titles = {ax.get_title() for ax in axes if ax.get_title()}
+    assert any("LunarLander-v3" in t for t in titles) and any("Acrobot-v1" in t for t in titles)
+    lunar = next(ax for ax in axes if "LunarLander" in ax.get_title())
+    labels = [line.get_label() for line in lunar.get_lines()]
+    assert "lunarlander_norm4 seed 5 (-600)" in labels
+    assert "lunarlander_uniform (every seed)" in labels
+    assert axes[2].get_yscale() == "log" or axes[3].get_yscale() == "log"
+    with pytest.raises(ValueError, match="picked must hold"):
+        lesson10.plot_collapsed_runs(runs, [])
+
+
+def test_score_strip_draws_each_row_and_its_difference(fast_random_scores):
+    rows = summarise(
+        {"lunarlander_uniform": [100.0, 110.0, 90.0], "lunarlander_per_lr4": [50.0, 60.0, 40.0]},
+        baseline="lunarlander_uniform",
+        n_resamples=200,
+    )
+    figure = lesson10.plot_score_strip(
+        rows, "lunarlander", "follow-up", labels={"lunarlander_per_lr4": "PER, lr ÷ 4"}
+    )
+    left, right = figure.axes
+    assert [t.get_text() for t in left.get_xticklabels()] == ["lunarlander_uniform", "PER, lr ÷ 4"]
+    assert "mean − lunarlander_uniform" in right.get_ylabel()
+    assert len(right.containers) == 1  # one difference: the baseline has none
+    with pytest.raises(ValueError, match="rows must hold"):
+        lesson10.plot_score_strip([], "lunarlander", "x")
+    with pytest.raises(ValueError, match="task must be one of"):
+        lesson10.plot_score_strip(rows, "cartpole", "x")

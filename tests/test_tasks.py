@@ -102,3 +102,30 @@ def test_the_report_writes_a_table_per_task_and_the_summary_figure(tmp_path):
     assert (tmp_path / "summary.png").stat().st_size > 10_000
     assert (tmp_path / "table.md").read_text() == text
     assert write_tasks_report(results, tmp_path / "again") == text
+
+
+def test_the_follow_up_report_compares_with_uniform_at_the_same_rate(tmp_path):
+    from dqn_lessons.config import SLOW_PER_CONFIGS
+    from dqn_lessons.experiments import Results, Run
+    from dqn_lessons.report import write_report
+    from dqn_lessons.tasks import write_follow_up_report
+
+    def runs(name, values):
+        config = SLOW_PER_CONFIGS[name]
+        return [
+            Run(name, seed, config, np.array([v]), np.array([0.1]), np.array([1.0]), 1000, 1.0,
+                0, 0, True)
+            for seed, v in enumerate(values)
+        ]  # fmt: skip
+
+    results = Results()
+    results["lunarlander_uniform_lr4"] = runs("lunarlander_uniform_lr4", [80.0, 90.0, 100.0])
+    results["lunarlander_per_lr4"] = runs("lunarlander_per_lr4", [10.0, 20.0, 30.0])
+    text = write_report(results, tmp_path)  # dispatches on the follow-up's names
+    assert "the Zoo's divided by 4" in text and "0.0001575" in text
+    assert "## LunarLander-v3" in text
+    assert "| lunarlander_per_lr4 | 3 | 20.0" in text
+    assert "mean − lunarlander_uniform_lr4" in text
+    assert (tmp_path / "table.md").read_text() == text
+    with pytest.raises(ValueError, match="only configs of"):
+        write_follow_up_report({"lunarlander_per": []}, tmp_path)

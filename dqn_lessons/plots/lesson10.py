@@ -9,6 +9,9 @@ agents playing.
 - :func:`plot_losses`: the squared error and the Huber loss with their gradients;
 - :func:`memory_verdicts` and :func:`task_view`: one task's memories against its uniform memory
   (the widget's callback);
+- :func:`runs_below_random`, :func:`describe_collapse` and :func:`plot_collapsed_runs`: the runs
+  that ended worse than a random policy, and how they got there;
+- :func:`plot_score_strip`: any configs of one task side by side (the learning-rate follow-up);
 - :func:`short_run_config`, :func:`episode_returns`, :func:`play_episode`,
   :func:`plot_frame_strip`, :func:`plot_training_returns`: a short training run per task, and
   the trained agent playing.
@@ -43,16 +46,20 @@ __all__ = [
     "TASK_ACTIONS",
     "TASK_FEATURES",
     "TASK_REWARDS",
+    "describe_collapse",
     "episode_returns",
     "memory_verdicts",
     "play_episode",
     "plot_feature_shares",
     "plot_frame_strip",
+    "plot_collapsed_runs",
     "plot_losses",
+    "plot_score_strip",
     "plot_standardised_clusters",
     "plot_task_gallery",
     "plot_training_returns",
     "random_states",
+    "runs_below_random",
     "short_run_config",
     "task_overview",
     "task_view",
@@ -329,6 +336,190 @@ def memory_verdicts(rows: Sequence[Row]) -> list[str]:
                 line += f" [{low:.2f}, {high:.2f}]{collapsed}: {side}"
         lines.append(line)
     return lines
+
+
+def _task_of(name: str) -> str:
+    """The task of a lesson-10 config name (``"lunarlander_per_lr4"`` → ``"lunarlander"``)."""
+    task = name.partition("_")[0]
+    if task not in TASKS:
+        raise ValueError(f"name must start with a task of {tuple(TASKS)} and '_', got {name!r}")
+    return task
+
+
+def runs_below_random(runs: Mapping[str, Sequence]) -> list[tuple[str, object]]:
+    """The runs that ended worse than a uniformly random policy on their own task.
+
+    A run's score is the mean return of its last episodes; below the random policy's mean
+    return (:func:`~dqn_lessons.tasks.random_policy_score`) the agent has not just failed to
+    learn, it has learned something harmful. (MountainCar's floor −200 *is* its random
+    policy's score, so a MountainCar run is never below it: one that never reaches the flag
+    ties with it.)
+
+    Args:
+        runs: ``{config name: runs}`` of lesson-10 configs (``<task>_…``), as
+            :func:`~dqn_lessons.experiments.load_results` gives them.
+
+    Returns:
+        ``[(name, run)]``, the furthest below its task's random policy first, on the
+        normalised scale (:func:`~dqn_lessons.tasks.normalise`) so that tasks compare.
+
+    Raises:
+        ValueError: for a name that does not start with a task of
+            :data:`~dqn_lessons.tasks.TASKS`.
+    """
+    found = []
+    for name, task_runs in runs.items():
+        task = _task_of(name)
+        floor = random_policy_score(TASKS[task].env_id)
+        for run in task_runs:
+            if run.score < floor:
+                normalised = (run.score - floor) / (TASKS[task].solved - floor)
+                found.append((float(normalised), name, run))
+    found.sort(key=lambda item: (item[0], item[1], item[2].seed))
+    return [(name, run) for _, name, run in found]
+
+
+def describe_collapse(name: str, run, window: int = 100) -> str:
+    """One line on how a run ended up where it did: its score against the random policy, its
+    episodes, its best running mean of ``window`` episodes (and where), and how far its TD loss
+    rose above its level over the first ``window`` learning episodes.
+
+    The loss is each episode's mean training loss (NaN before learning starts); its peak is
+    the largest running mean of 20 episodes, so one odd episode does not set it. (With
+    prioritized replay the loss is weighted by importance-sampling weights of at most 1, so it
+    reads lower than an unweighted loss of the same errors.)
+
+    >>> from types import SimpleNamespace
+    >>> run = SimpleNamespace(seed=3, score=-400.0, scores=[-100.0] * 60 + [-400.0] * 60,
+    ...                       losses=[1.0] * 100 + [30.0] * 20)
+    >>> print(describe_collapse("lunarlander_norm8", run, window=50))  # doctest: +ELLIPSIS
+    lunarlander_norm8 seed 3: score -400.0 (random policy -163...); 120 episodes; best 50-episode mean -100.0 (episodes 1–50); TD loss peaks at 30× its mean over the first 50 learning episodes
+    """
+    window = _check_positive_int("window", window)
+    task = _task_of(name)
+    floor = random_policy_score(TASKS[task].env_id)
+    returns = np.asarray(run.scores, dtype=np.float64)
+    line = f"{name} seed {run.seed}: score {run.score:.1f} (random policy {floor:.1f}); "
+    line += f"{returns.size} episodes"
+    if returns.size >= window:  # only whole windows: an early mean of a few episodes is noise
+        running = running_mean(returns, window)[window - 1 :]
+        best = int(np.argmax(running))
+        line += f"; best {window}-episode mean {running[best]:.1f} (episodes {best + 1}–"
+        line += f"{best + window})"
+    losses = np.asarray(run.losses, dtype=np.float64)
+    losses = losses[np.isfinite(losses)]
+    if losses.size >= 2 * 20:
+        early = float(np.mean(losses[:window]))
+        peak = float(np.max(running_mean(losses, 20)[20:]))
+        if early > 0:
+            line += f"; TD loss peaks at {peak / early:.0f}× its mean over the first {window}"
+            line += " learning episodes"
+    return line
+
+
+def plot_collapsed_runs(
+    runs: Mapping[str, Sequence], picked: Sequence[tuple[str, object]], window: int = 50
+) -> Figure:
+    """The learning curves of ``picked`` runs (:func:`runs_below_random`) against their task's
+    uniform-memory runs (grey): the running mean return over ``window`` episodes (top) and
+    each episode's mean TD loss, log scale (bottom), by training episode. One column per task.
+
+    A collapsing run has *more* episodes than a healthy one: its episodes are short crashes.
+
+    Raises:
+        ValueError: if ``picked`` is empty.
+    """
+    window = _check_positive_int("window", window)
+    if not picked:
+        raise ValueError("picked must hold at least one (name, run)")
+    tasks = list(dict.fromkeys(_task_of(name) for name, _ in picked))
+    fig, axes = plt.subplots(
+        2,
+        len(tasks),
+        figsize=(max(9.0, 6.0 * len(tasks)), 6.4),
+        layout="constrained",
+        squeeze=False,
+        sharex="col",
+    )
+    colours = plt.get_cmap("tab10")
+    for column, task in enumerate(tasks):
+        top, bottom = axes[0][column], axes[1][column]
+        for k, run in enumerate(runs.get(f"{task}_uniform", [])):
+            label = f"{task}_uniform (every seed)" if k == 0 else None
+            returns = np.asarray(run.scores, dtype=np.float64)
+            top.plot(running_mean(returns, window), color="grey", lw=0.8, alpha=0.6, label=label)
+            bottom.plot(run.losses, color="grey", lw=0.5, alpha=0.4)
+        mine = [(name, run) for name, run in picked if _task_of(name) == task]
+        for j, (name, run) in enumerate(mine):
+            colour = colours(j % 10)
+            returns = np.asarray(run.scores, dtype=np.float64)
+            top.plot(
+                running_mean(returns, window),
+                color=colour,
+                lw=1.6,
+                label=f"{name} seed {run.seed} ({run.score:.0f})",
+            )
+            bottom.plot(run.losses, color=colour, lw=0.8)
+        spec = TASKS[task]
+        top.axhline(random_policy_score(spec.env_id), color="black", ls=":", lw=1, label="random")
+        top.axhline(spec.solved, color="black", ls="--", lw=1, label="solved")
+        top.set_ylabel(f"return, running mean of {window} episodes")
+        top.set_title(f"{spec.env_id}: runs that end below a random policy", fontsize=10)
+        top.legend(fontsize=7, loc="lower left")
+        bottom.set_yscale("log")
+        bottom.set_ylabel("mean TD loss in the episode (log)")
+        bottom.set_xlabel("training episode")
+    fig.suptitle("How a run falls apart: its returns sink while its TD loss climbs")
+    return fig
+
+
+def plot_score_strip(
+    rows: Sequence[Row], task: str, title: str, labels: Mapping[str, str] | None = None
+) -> Figure:
+    """Each row's runs (dots) and mean with its interval, in ``task``'s units, beside a random
+    policy and the solved score; rows with a difference to a baseline get it in the right panel.
+
+    Args:
+        rows: :func:`~dqn_lessons.stats.summarise` rows of configs of one task.
+        task: the task of :data:`~dqn_lessons.tasks.TASKS`.
+        title: the figure's title.
+        labels: optional ``{config: axis label}``.
+
+    Raises:
+        ValueError: if ``rows`` is empty or ``task`` is unknown.
+    """
+    spec = TASKS[_check_task(task)]
+    if not rows:
+        raise ValueError("rows must hold at least one row")
+    labels = dict(labels or {})
+    names = [labels.get(r.config, r.config) for r in rows]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12.0, 4.0), layout="constrained")
+    colours = plt.get_cmap("tab10")
+    for i, row in enumerate(rows):
+        left.scatter(np.full(row.n, i), row.scores, s=10, color=colours(i), alpha=0.5)
+        error = None
+        if row.mean_ci is not None:
+            error = [[row.mean - row.mean_ci[0]], [row.mean_ci[1] - row.mean]]
+        left.errorbar(i + 0.15, row.mean, yerr=error, fmt="o", color=colours(i), capsize=4)
+        if row.difference is not None:
+            error = None
+            if row.difference_ci is not None:
+                low, high = row.difference_ci
+                error = [[row.difference - low], [high - row.difference]]
+            right.errorbar(i, row.difference, yerr=error, fmt="o", color=colours(i), capsize=4)
+    left.axhline(random_policy_score(spec.env_id), color="black", ls=":", lw=1, label="random")
+    left.axhline(spec.solved, color="black", ls="--", lw=1, label="solved")
+    left.set_ylabel("run score (mean return of the last 100 episodes)")
+    left.legend(fontsize=8)
+    baseline = next((r.baseline for r in rows if r.baseline), None)
+    right.axhline(0.0, color="black", lw=0.8)
+    right.set_ylabel(f"mean − {labels.get(baseline, baseline)}, 95 % interval")
+    for ax in (left, right):
+        ax.set_xticks(range(len(rows)), names, rotation=15, fontsize=8)
+    left.set_title("Each run (dots), the mean and its 95 % interval", fontsize=10)
+    right.set_title("Difference to the baseline: an interval clear of 0 counts", fontsize=10)
+    fig.suptitle(title)
+    return fig
 
 
 def task_view(
