@@ -346,3 +346,33 @@ def test_score_strip_draws_each_row_and_its_difference(fast_random_scores):
         lesson10.plot_score_strip([], "lunarlander", "x")
     with pytest.raises(ValueError, match="task must be one of"):
         lesson10.plot_score_strip(rows, "cartpole", "x")
+
+
+@pytest.mark.parametrize(
+    "per_lr4, says",
+    [
+        ([95.0, 100.0, 105.0, 98.0], "is a verdict on its step size"),  # rescued, like uniform
+        ([-150.0, -140.0, -160.0, -145.0], "does not close the gap"),  # helped, still worse
+        ([-450.0, -500.0, -480.0, -470.0], "does not explain prioritized replay's loss"),
+    ],
+)
+def test_step_size_reading_follows_the_three_intervals(per_lr4, says):
+    scores = {
+        "lunarlander_uniform": [100.0, 110.0, 90.0, 105.0],
+        "lunarlander_per": [-400.0, -500.0, -450.0, -480.0],
+        "lunarlander_uniform_lr4": [100.0, 95.0, 105.0, 102.0],
+        "lunarlander_per_lr4": per_lr4,
+    }
+    text = lesson10.step_size_reading(scores, n_resamples=500)
+    assert says in text
+    assert "(the control)" in text and "changed the uniform memory's mean" in text
+
+
+def test_step_size_reading_needs_all_four_configs():
+    with pytest.raises(ValueError, match="missing \\['lunarlander_per_lr4'\\]"):
+        lesson10.step_size_reading(
+            {
+                n: [1.0, 2.0]
+                for n in ("lunarlander_uniform", "lunarlander_per", "lunarlander_uniform_lr4")
+            }  # fmt: skip
+        )

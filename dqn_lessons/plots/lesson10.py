@@ -11,7 +11,8 @@ agents playing.
   (the widget's callback);
 - :func:`runs_below_random`, :func:`describe_collapse` and :func:`plot_collapsed_runs`: the runs
   that ended worse than a random policy, and how they got there;
-- :func:`plot_score_strip`: any configs of one task side by side (the learning-rate follow-up);
+- :func:`plot_score_strip` and :func:`step_size_reading`: any configs of one task side by side,
+  and what the learning-rate follow-up says (``SLOW_PER_CONFIGS``);
 - :func:`short_run_config`, :func:`episode_returns`, :func:`play_episode`,
   :func:`plot_frame_strip`, :func:`plot_training_returns`: a short training run per task, and
   the trained agent playing.
@@ -61,6 +62,7 @@ __all__ = [
     "random_states",
     "runs_below_random",
     "short_run_config",
+    "step_size_reading",
     "task_overview",
     "task_view",
 ]
@@ -520,6 +522,95 @@ def plot_score_strip(
     right.set_title("Difference to the baseline: an interval clear of 0 counts", fontsize=10)
     fig.suptitle(title)
     return fig
+
+
+def _side(row: Row) -> str:
+    """``"gain"``, ``"loss"`` or ``"cannot tell"``: where the difference's interval lies."""
+    if row.difference_ci is None:
+        return "cannot tell"
+    low, high = row.difference_ci
+    return "gain" if low > 0 else "loss" if high < 0 else "cannot tell"
+
+
+def step_size_reading(
+    scores: Mapping[str, Sequence[float]], n_resamples: int = 10_000, seed: int = 0
+) -> str:
+    """What the learning-rate follow-up says, as a paragraph (Markdown) built from intervals.
+
+    Three two-sample comparisons of LunarLander run scores, each read by lesson 08's rule (a
+    difference counts only if its 95 % interval excludes 0): prioritized replay at a quarter
+    of the rate against itself at the Zoo's rate (did the smaller step help?), against the
+    uniform memory at the same quarter rate (is prioritisation itself still worse?), and that
+    uniform memory against the grid's (the control: what the smaller step does anyway).
+
+    Args:
+        scores: run scores of ``lunarlander_uniform``, ``lunarlander_per``,
+            ``lunarlander_uniform_lr4`` and ``lunarlander_per_lr4`` (two runs or more each).
+
+    Raises:
+        ValueError: if one of the four has no scores.
+    """
+    names = ("lunarlander_uniform", "lunarlander_per", "lunarlander_uniform_lr4")
+    names += ("lunarlander_per_lr4",)
+    missing = [name for name in names if name not in scores]
+    if missing:
+        raise ValueError(f"scores must hold runs of {names}, missing {missing}")
+
+    def compare(variant: str, base: str) -> Row:
+        rows = summarise(
+            {base: scores[base], variant: scores[variant]},
+            baseline=base,
+            n_resamples=n_resamples,
+            seed=seed,
+        )
+        return rows[1]
+
+    def interval(row: Row) -> str:
+        if row.difference_ci is None:
+            return f"{row.difference:+.1f} (no interval)"
+        low, high = row.difference_ci
+        return f"{row.difference:+.1f} [{low:+.1f}, {high:+.1f}]"
+
+    rescue = compare("lunarlander_per_lr4", "lunarlander_per")
+    residual = compare("lunarlander_per_lr4", "lunarlander_uniform_lr4")
+    control = compare("lunarlander_uniform_lr4", "lunarlander_uniform")
+    verb = {"gain": "**raised**", "loss": "**lowered**", "cannot tell": "changed"}
+    text = (
+        f"A quarter of the learning rate {verb[_side(rescue)]} prioritized replay's mean score "
+        f"by {interval(rescue)}"
+    )
+    text += "." if _side(rescue) != "cannot tell" else " — an interval that includes 0."
+    text += {
+        "gain": " At that same rate prioritized replay scores **higher** than uniform replay, ",
+        "loss": " At that same rate prioritized replay is **still worse** than uniform replay, ",
+        "cannot tell": " At that same rate prioritized and uniform replay are "
+        "**indistinguishable**, ",
+    }[_side(residual)]
+    text += f"{interval(residual)}; and the smaller rate itself {verb[_side(control)]} the "
+    text += f"uniform memory's mean by {interval(control)} (the control)."
+    if _side(rescue) == "gain" and _side(residual) != "loss":
+        text += (
+            " So the grid's verdict on prioritized replay on LunarLander is a verdict on its "
+            "step size: at the step Schaul et al. use for it, it is no worse than uniform "
+            "replay. The Zoo tuned its settings for the uniform memory, and of all the memories "
+            "it is prioritized replay that pays for that."
+        )
+    elif _side(rescue) == "gain":
+        text += (
+            " The smaller step helps but does not close the gap: the step size explains part "
+            "of prioritized replay's loss, not all of it."
+        )
+    elif _side(residual) == "loss":
+        text += (
+            " The step size does not explain prioritized replay's loss: at a quarter of the "
+            "rate it is still worse than uniform replay."
+        )
+    else:
+        text += (
+            " Neither comparison is decisive: ten seeds per memory cannot tell how much of "
+            "prioritized replay's loss is its step size."
+        )
+    return text
 
 
 def task_view(
