@@ -163,6 +163,37 @@ def test_huber_agent_learns_on_the_huber_loss():
     assert loss < np.mean((agent.last_td_errors.astype(np.float64)) ** 2)  # errors > 1: linear
 
 
+def test_importance_weights_weight_the_huber_losses_with_a_target_network():
+    """Lesson 10's prioritized replay: weights times the elementwise Huber loss, targets from
+    the target network, and the unweighted errors kept for the priorities."""
+    rng = np.random.default_rng(4)
+    batch = make_batch(rng)._replace(rewards=rng.normal(0.0, 5.0, 64).astype(np.float32))
+    config = DQNConfig(loss="huber", target_update=250, gamma=0.99)
+    agent = DQNAgent(4, 2, config, np.random.default_rng(2))
+    with torch.no_grad():  # a target network that differs from the online one
+        for p in agent.target.parameters():
+            p.add_(0.1)
+    online, target = copy.deepcopy(agent.online), copy.deepcopy(agent.target)
+    weights = np.linspace(0.05, 1.0, 64).astype(np.float32)
+    with torch.no_grad():
+        y = (
+            torch.from_numpy(batch.rewards)
+            + 0.99
+            * (1 - torch.from_numpy(batch.terminated))
+            * target(torch.from_numpy(batch.next_states)).max(1).values
+        )
+        q = online(torch.from_numpy(batch.states)).gather(
+            1, torch.from_numpy(batch.actions).unsqueeze(1)
+        )[:, 0]
+        errors = q - y
+        huber = torch.where(errors.abs() < 1, 0.5 * errors**2, errors.abs() - 0.5)
+        expected = torch.mean(torch.from_numpy(weights) * huber).item()
+    assert (errors.abs() > 1).any() and (errors.abs() < 1).any()  # both branches of Huber
+    loss = agent.learn(batch._replace(weights=weights))
+    assert loss == pytest.approx(expected, rel=1e-5)
+    np.testing.assert_allclose(agent.last_td_errors, errors.numpy(), rtol=1e-5, atol=1e-6)
+
+
 def test_gradient_clipping_limits_the_step():
     """With max_grad_norm the gradient that Adam sees is at most that long (plain SGD view:
     check the clipped gradient itself through clip_gradients)."""
