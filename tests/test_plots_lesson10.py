@@ -352,6 +352,7 @@ def test_score_strip_draws_each_row_and_its_difference(fast_random_scores):
     "per_lr4, says",
     [
         ([95.0, 100.0, 105.0, 98.0], "is a verdict on its step size"),  # rescued, like uniform
+        ([140.0, 150.0, 145.0, 160.0], "prioritized replay even scores higher: "),
         ([-150.0, -140.0, -160.0, -145.0], "does not close the gap"),  # helped, still worse
         ([-450.0, -500.0, -480.0, -470.0], "does not explain prioritized replay's loss"),
     ],
@@ -365,6 +366,8 @@ def test_step_size_reading_follows_the_three_intervals(per_lr4, says):
     }
     text = lesson10.step_size_reading(scores, n_resamples=500)
     assert says in text
+    if says == "is a verdict on its step size":  # each memory at its own step: alike
+        assert "the seeds cannot tell them apart: " in text
     assert "(the control)" in text and "changed the uniform memory's mean" in text
 
 

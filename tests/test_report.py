@@ -61,6 +61,19 @@ def test_lesson_10s_shipped_tables_are_rebuilt_from_its_runs(tmp_path):
     )
 
 
+def test_the_follow_ups_shipped_table_is_rebuilt_from_its_runs(tmp_path):
+    shipped = ROOT / "results" / "slow_per"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        results = load_results(shipped)
+    assert set(results) == {"lunarlander_uniform_lr4", "lunarlander_per_lr4"}
+    write_report(results, tmp_path)
+    assert (shipped / "table.md").read_text() == (tmp_path / "table.md").read_text(), (
+        "results/slow_per/table.md differs from the report of its runs: run "
+        "python -m dqn_lessons report results/slow_per"
+    )
+
+
 def test_readme_shows_the_shipped_table(rebuilt):
     assert readme_table("results-table") == table_lines(rebuilt), (
         "README's results table is not the one of results/paper/table.md: copy it over"

@@ -541,7 +541,9 @@ def step_size_reading(
     difference counts only if its 95 % interval excludes 0): prioritized replay at a quarter
     of the rate against itself at the Zoo's rate (did the smaller step help?), against the
     uniform memory at the same quarter rate (is prioritisation itself still worse?), and that
-    uniform memory against the grid's (the control: what the smaller step does anyway).
+    uniform memory against the grid's (the control: what the smaller step does anyway); when the
+    smaller step helped, a fourth: prioritized replay at its rate against uniform replay at the
+    Zoo's (each memory at the step suited to it).
 
     Args:
         scores: run scores of ``lunarlander_uniform``, ``lunarlander_per``,
@@ -574,6 +576,7 @@ def step_size_reading(
     rescue = compare("lunarlander_per_lr4", "lunarlander_per")
     residual = compare("lunarlander_per_lr4", "lunarlander_uniform_lr4")
     control = compare("lunarlander_uniform_lr4", "lunarlander_uniform")
+    fair = compare("lunarlander_per_lr4", "lunarlander_uniform")
     verb = {"gain": "**raised**", "loss": "**lowered**", "cannot tell": "changed"}
     text = (
         f"A quarter of the learning rate {verb[_side(rescue)]} prioritized replay's mean score "
@@ -591,9 +594,20 @@ def step_size_reading(
     if _side(rescue) == "gain" and _side(residual) != "loss":
         text += (
             " So the grid's verdict on prioritized replay on LunarLander is a verdict on its "
-            "step size: at the step Schaul et al. use for it, it is no worse than uniform "
-            "replay. The Zoo tuned its settings for the uniform memory, and of all the memories "
-            "it is prioritized replay that pays for that."
+            "step size, not on prioritisation. "
+        )
+        text += {
+            "gain": "Each memory at the step suited to it — prioritized replay at a quarter of "
+            "the rate, uniform replay at the Zoo's — prioritized replay even scores higher: ",
+            "cannot tell": "Each memory at the step suited to it — prioritized replay at a "
+            "quarter of the rate, uniform replay at the Zoo's — the seeds cannot tell them "
+            "apart: ",
+            "loss": "Each memory at the step suited to it — prioritized replay at a quarter of "
+            "the rate, uniform replay at the Zoo's — uniform replay is still better: ",
+        }[_side(fair)]
+        text += (
+            f"{interval(fair)}. The Zoo tuned its settings for the uniform memory, and of all "
+            "the memories it is prioritized replay that paid for that in the grid."
         )
     elif _side(rescue) == "gain":
         text += (
