@@ -164,6 +164,29 @@ def summarise_tasks(
     return out
 
 
+def _task_section(task: str, rows) -> list[str]:
+    """A report's lines for one task: its heading (random policy, solved score) and table."""
+    spec = TASKS[task]
+    return [
+        f"## {spec.env_id} (random policy {random_policy_score(spec.env_id):.1f}, "
+        f"solved at {spec.solved:g})",
+        "",
+        format_table(rows),
+        "",
+    ]
+
+
+def _write_table(lines: list[str], out_dir: Path) -> str:
+    """Join a report's lines (with the note on collapsed intervals if one is marked), write
+    them to ``out_dir / "table.md"`` and return the text."""
+    text = "\n".join(lines)
+    if COLLAPSED in text:
+        text += f"\n{COLLAPSED_NOTE}\n"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "table.md").write_text(text)
+    return text
+
+
 def write_tasks_report(results, out_dir: str | os.PathLike) -> str:
     """Write ``table.md`` (one table per task) and ``summary.png`` to ``out_dir``; return the
     text. ``results`` is :func:`dqn_lessons.experiments.load_results` of lesson-10 runs."""
@@ -188,18 +211,8 @@ def write_tasks_report(results, out_dir: str | os.PathLike) -> str:
         "",
     ]
     for task, rows in tables.items():
-        spec = TASKS[task]
-        lines += [
-            f"## {spec.env_id} (random policy {random_policy_score(spec.env_id):.1f}, "
-            f"solved at {spec.solved:g})",
-            "",
-            format_table(rows),
-            "",
-        ]
-    text = "\n".join(lines)
-    if COLLAPSED in text:
-        text += f"\n{COLLAPSED_NOTE}\n"
-    (out_dir / "table.md").write_text(text)
+        lines += _task_section(task, rows)
+    text = _write_table(lines, out_dir)
     with matplotlib.rc_context({"figure.dpi": 100}):
         figure = plot_task_summary(summarise_tasks(scores, normalised=True))
         figure.savefig(out_dir / "summary.png", bbox_inches="tight")
@@ -239,15 +252,6 @@ def write_follow_up_report(results, out_dir: str | os.PathLike) -> str:
         "the run's last 100 episodes; 95 % bootstrap CIs over seeds (BCa); P(better) against "
         "the uniform memory at the same rate.",
         "",
-        f"## {env_id} (random policy {random_policy_score(env_id):.1f}, solved at "
-        f"{TASKS['lunarlander'].solved:g})",
-        "",
-        format_table(rows),
-        "",
+        *_task_section("lunarlander", rows),
     ]
-    text = "\n".join(lines)
-    if COLLAPSED in text:
-        text += f"\n{COLLAPSED_NOTE}\n"
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "table.md").write_text(text)
-    return text
+    return _write_table(lines, out_dir)
