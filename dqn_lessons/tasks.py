@@ -241,17 +241,16 @@ def write_follow_up_report(results, out_dir: str | os.PathLike) -> str:
     rows = summarise({name: scores[name] for name in order}, baseline=baseline)
     runs = sum(len(r) for r in results.values())
     steps = sum(run.steps for rs in results.values() for run in rs)
-    env_id = next(iter(SLOW_PER_CONFIGS.values())).env_id
-    rate = next(iter(SLOW_PER_CONFIGS.values())).learning_rate
+    config = next(iter(SLOW_PER_CONFIGS.values()))  # both differ only in the memory
     lines = [
         f"# Lesson 10's follow-up: {runs} runs ({steps:,} environment steps)",
         "",
-        f"{env_id} with the grid's settings ({ZOO_SOURCE}) except the learning rate: "
-        f"{rate:g}, the Zoo's divided by {SLOW_PER_FACTOR}, as Schaul et al. (2016) lower it "
+        f"{config.env_id} with the grid's settings ({ZOO_SOURCE}) except the learning rate: "
+        f"{config.learning_rate:g}, the Zoo's divided by {SLOW_PER_FACTOR}, as Schaul et al. (2016) lower it "
         "for prioritized replay. The same seeds as results/beyond. Run score = mean return of "
         "the run's last 100 episodes; 95 % bootstrap CIs over seeds (BCa); P(better) against "
         "the uniform memory at the same rate.",
         "",
-        *_task_section("lunarlander", rows),
+        *_task_section(config.name.partition("_")[0], rows),
     ]
     return _write_table(lines, out_dir)

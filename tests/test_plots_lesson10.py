@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
+from dqn_lessons import tasks
 from dqn_lessons.config import zoo_config
 from dqn_lessons.plots import lesson10
 from dqn_lessons.stats import summarise
@@ -26,6 +27,7 @@ def close_figures():
 def fast_random_scores(monkeypatch):
     """The random policy's score without its 100 episodes (the tests check the plumbing)."""
     monkeypatch.setattr(lesson10, "random_policy_score", lambda env_id: -300.0)
+    monkeypatch.setattr(tasks, "random_policy_score", lambda env_id: -300.0)  # normalise's
 
 
 class ConstantAgent:

@@ -38,7 +38,7 @@ from dqn_lessons.envs import make_env
 from dqn_lessons.memory import ClusterMemory
 from dqn_lessons.seeding import SeedLike, as_generator, child_seed
 from dqn_lessons.stats import Row, summarise
-from dqn_lessons.tasks import TASKS, random_policy_score
+from dqn_lessons.tasks import TASKS, normalise, random_policy_score
 
 from .beyond import describe_difference
 from .training import running_mean
@@ -375,10 +375,13 @@ def runs_below_random(runs: Mapping[str, Sequence]) -> list[tuple[str, object]]:
         floor = random_policy_score(TASKS[task].env_id)
         for run in task_runs:
             if run.score < floor:
-                normalised = (run.score - floor) / (TASKS[task].solved - floor)
-                found.append((float(normalised), name, run))
+                found.append((float(normalise(run.score, task)), name, run))
     found.sort(key=lambda item: (item[0], item[1], item[2].seed))
     return [(name, run) for _, name, run in found]
+
+
+LOSS_WINDOW = 20
+"""Episodes in the running mean of the TD loss whose peak :func:`describe_collapse` reports."""
 
 
 def describe_collapse(name: str, run, window: int = 100) -> str:
@@ -387,7 +390,8 @@ def describe_collapse(name: str, run, window: int = 100) -> str:
     rose above its level over the first ``window`` learning episodes.
 
     The loss is each episode's mean training loss (NaN before learning starts); its peak is
-    the largest running mean of 20 episodes, so one odd episode does not set it. (With
+    the largest running mean of :data:`LOSS_WINDOW` episodes, so one odd episode does not set
+    it. (With
     prioritized replay the loss is weighted by importance-sampling weights of at most 1, so it
     reads lower than an unweighted loss of the same errors.)
 
@@ -410,9 +414,9 @@ def describe_collapse(name: str, run, window: int = 100) -> str:
         line += f"{best + window})"
     losses = np.asarray(run.losses, dtype=np.float64)
     losses = losses[np.isfinite(losses)]
-    if losses.size >= 2 * 20:
+    if losses.size >= 2 * LOSS_WINDOW:
         early = float(np.mean(losses[:window]))
-        peak = float(np.max(running_mean(losses, 20)[20:]))
+        peak = float(np.max(running_mean(losses, LOSS_WINDOW)[LOSS_WINDOW - 1 :]))
         if early > 0:
             line += f"; TD loss peaks at {peak / early:.0f}× its mean over the first {window}"
             line += " learning episodes"
@@ -552,8 +556,12 @@ def step_size_reading(
     Raises:
         ValueError: if one of the four has no scores.
     """
-    names = ("lunarlander_uniform", "lunarlander_per", "lunarlander_uniform_lr4")
-    names += ("lunarlander_per_lr4",)
+    names = (
+        "lunarlander_uniform",
+        "lunarlander_per",
+        "lunarlander_uniform_lr4",
+        "lunarlander_per_lr4",
+    )
     missing = [name for name in names if name not in scores]
     if missing:
         raise ValueError(f"scores must hold runs of {names}, missing {missing}")
