@@ -19,11 +19,13 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from .envs import ENVIRONMENTS
+from .memory import QUANTILE_BINNINGS
 
 __all__ = [
     "DQNConfig",
     "PAPER_CONFIGS",
     "PAPER_TEXT_CONFIGS",
+    "PAPER_CODE_CONFIGS",
     "BEYOND_CONFIGS",
     "BEYOND_CARTPOLE_CONFIGS",
     "BEYOND_MEMORIES",
@@ -42,7 +44,7 @@ MEMORIES = ("uniform", "quantile", "cluster", "prioritized")
 WEIGHTINGS = ("uniform", "normalised", "reciprocal")
 DISTANCES = ("transition", "state")
 DISTANCE_SCALINGS = ("none", "standardised")
-BINNINGS = ("rank", "width")
+BINNINGS = QUANTILE_BINNINGS  # defined once, beside QuantileMemory
 EXPLORATIONS = ("epsilon", "modified", "linear")
 EPSILON_MODES = ("linear", "geometric")
 EPSILON_RULES = ("text", "code")
@@ -117,8 +119,9 @@ class DQNConfig:
     decides by its units alone; lesson 10)."""
 
     quantile_binning: str = "rank"
-    """Bins of a quantile memory: equal-count ``"rank"`` bins, or the paper's code's
-    equal-``"width"`` bins."""
+    """Bins of a quantile memory: equal-count ``"rank"`` bins (the course's), equal-``"width"``
+    bins with empty bins refilled, or ``"width_fallback"``: the paper's code's equal-width bins,
+    a feature with an empty bin drawing all its share uniformly (:class:`QuantileMemory`)."""
 
     per_alpha: float = 0.6
     """Prioritized replay: how strongly priorities shape sampling (0: uniform)."""
@@ -373,6 +376,21 @@ PAPER_TEXT_CONFIGS: dict[str, DQNConfig] = {
 }
 """Where the paper's text and code differ and the code made the paper's numbers, the text's
 version, run under the same protocol (lessons 04 and 08)."""
+
+
+PAPER_CODE_CONFIGS: dict[str, DQNConfig] = {
+    # The paper's code builds Dense(64) + 2 more Dense(64) before the output: 3 hidden layers
+    # (the text's Table 1 says 2). The headline comparison, cl1 against norm8, under that net.
+    "cl1_3x64": replace(_CL1, name="cl1_3x64", hidden_sizes=(64, 64, 64)),
+    "norm8_3x64": replace(PAPER_CONFIGS["norm8"], name="norm8_3x64", hidden_sizes=(64, 64, 64)),
+    # The code's quantile sampling: 16 equal-width bins per feature (pandas.cut), and when a
+    # feature has an empty bin, 16 uniform draws for it instead (its except branch).
+    "quant_width": replace(
+        PAPER_CONFIGS["quant"], name="quant_width", quantile_binning="width_fallback"
+    ),
+}
+"""Where the paper's public code differs from its text in the network or the bins, the code's
+version under the same protocol (lesson 08): the rows to hold beside the paper's numbers."""
 
 
 BEYOND_CONFIGS: dict[str, DQNConfig] = {

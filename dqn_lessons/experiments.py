@@ -46,6 +46,7 @@ from . import __version__
 from .config import (
     BEYOND_CARTPOLE_CONFIGS,
     BEYOND_CONFIGS,
+    PAPER_CODE_CONFIGS,
     PAPER_CONFIGS,
     PAPER_TEXT_CONFIGS,
     SLOW_PER_CONFIGS,
@@ -56,12 +57,13 @@ from .seeding import check_seeds
 KNOWN_CONFIGS = {
     **PAPER_CONFIGS,
     **PAPER_TEXT_CONFIGS,
+    **PAPER_CODE_CONFIGS,
     **BEYOND_CONFIGS,
     **BEYOND_CARTPOLE_CONFIGS,
     **SLOW_PER_CONFIGS,
 }
-"""Every config the runner knows by name: Table 1's seven, the text's modE, lesson 09's, lesson
-10's grid and its follow-up."""
+"""Every config the runner knows by name: Table 1's seven, the text's modE, the code's network and
+bins, lesson 09's, lesson 10's grid and its follow-up."""
 
 SUITES = {
     "paper": list(PAPER_CONFIGS),

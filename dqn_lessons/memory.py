@@ -71,6 +71,7 @@ __all__ = [
     "normalised_weights",
     "reciprocal_weights",
     "largest_remainder_shares",
+    "QUANTILE_BINNINGS",
 ]
 
 
@@ -342,6 +343,11 @@ def _bins_per_feature(batch_size: int, state_dim: int) -> np.ndarray:
     return bins
 
 
+QUANTILE_BINNINGS = ("rank", "width", "width_fallback")
+"""How :class:`QuantileMemory` cuts a feature into bins: equal-count ranks (the course's),
+equal width with empty bins refilled, or equal width with the paper's code's fall back."""
+
+
 class QuantileMemory:
     """Per-feature bin sampling, the paper's "quantiles sampling" (§III-D).
 
@@ -360,8 +366,13 @@ class QuantileMemory:
     the minimum), one random transition from each non-empty interval. On a low-diversity
     memory many intervals are empty (all of them but one for a constant feature); their draws
     are refilled uniformly from the whole memory and counted in :attr:`last_refills` (this
-    batch) and :attr:`refills` (since creation). (The paper's code went further: when any bin
-    of a feature was empty, ``pandas`` raised and all of that feature's draws became uniform.)
+    batch) and :attr:`refills` (since creation).
+
+    ``binning="width_fallback"`` is what the paper's code did with the same bins: when any
+    interval of a feature is empty, ``pandas`` raised and the code's ``except`` drew all of that
+    feature's ``nb`` transitions uniformly instead (distinct transitions, as
+    ``random.sample``); a feature whose intervals are all non-empty gets one draw from each.
+    Every draw of a feature that fell back counts in :attr:`last_refills`.
 
     The memory keeps, for every feature, its stored values in sorted order (with the slot of
     each), updated incrementally in :meth:`add` (a binary search and a shift of the values
@@ -371,7 +382,7 @@ class QuantileMemory:
         capacity: the most transitions kept (an int >= 1); a ring buffer.
         state_dim: the number of state features ``d`` (an int >= 1).
         seed: an int, a ``numpy.random.Generator`` or None.
-        binning: ``"rank"`` or ``"width"``.
+        binning: ``"rank"``, ``"width"`` or ``"width_fallback"`` (:data:`QUANTILE_BINNINGS`).
 
     Example:
         >>> memory = QuantileMemory(capacity=100, state_dim=2, seed=0)
@@ -393,8 +404,8 @@ class QuantileMemory:
     def __init__(
         self, capacity: int, state_dim: int, seed: SeedLike = None, binning: str = "rank"
     ) -> None:
-        if binning not in ("rank", "width"):
-            raise ValueError(f"binning must be 'rank' or 'width', got {binning!r}")
+        if binning not in QUANTILE_BINNINGS:
+            raise ValueError(f"binning must be one of {QUANTILE_BINNINGS}, got {binning!r}")
         self.capacity = _check_positive_int(capacity, "capacity")
         self.state_dim = _check_positive_int(state_dim, "state_dim")
         self.binning = binning
@@ -480,8 +491,10 @@ class QuantileMemory:
             ranks = self._rank_bin_draws(bins)
             features = np.repeat(np.arange(self.state_dim), bins)
             self.last_refills = 0
-        else:
+        elif self.binning == "width":
             features, ranks = self._width_bin_draws(bins)
+        else:
+            features, ranks = self._width_bin_draws(bins, fall_back=True)
         slots = self._sorted_slots[features, ranks]
         return self._storage.gather(slots)
 
@@ -494,8 +507,13 @@ class QuantileMemory:
         ranks = ((bin_index + u) * (self._size / n_bins)).astype(np.int64)  # floor, as >= 0
         return np.minimum(ranks, self._size - 1)  # guards against rounding up to n
 
-    def _width_bin_draws(self, bins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _width_bin_draws(
+        self, bins: np.ndarray, fall_back: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Equal-width bins per feature (like ``pandas.cut``); empty bins refilled uniformly.
+
+        With ``fall_back``, a feature with any empty bin instead takes all its draws uniformly
+        and without replacement (the paper's code); they are returned as ranks of that feature.
 
         Returns:
             ``(features, ranks)``, two (B,) int64 arrays: the feature whose sorted order each
@@ -520,6 +538,14 @@ class QuantileMemory:
                 starts, ends = bounds[:-1], bounds[1:]
             counts = ends - starts
             filled = counts > 0
+            if fall_back and (counts.size < nb or not filled.all()):  # constant: 1 of nb full
+                # Any rank of a feature's sorted order is a stored slot, so distinct uniform
+                # ranks are distinct uniform transitions.
+                ranks = self._rng.choice(n, size=nb, replace=n < nb)
+                features_out.append(np.full(nb, feature, dtype=np.int64))
+                ranks_out.append(ranks.astype(np.int64))
+                refills += nb
+                continue
             u = self._rng.random(int(filled.sum()))
             ranks = starts[filled] + (u * counts[filled]).astype(np.int64)
             features_out.append(np.full(ranks.size, feature, dtype=np.int64))
@@ -527,7 +553,7 @@ class QuantileMemory:
             refills += nb - ranks.size
         features = np.concatenate(features_out)
         ranks = np.concatenate(ranks_out)
-        if refills:
+        if refills and not fall_back:
             # Refill the empty bins' draws uniformly from the whole memory (any feature's
             # sorted order lists every stored slot, so rank r of feature 0 is a uniform slot).
             features = np.concatenate([features, np.zeros(refills, dtype=np.int64)])

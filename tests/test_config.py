@@ -62,6 +62,26 @@ def test_modE_text_is_the_texts_rule_with_our_increment():
     assert dataclasses.replace(text, name="modE") != PAPER_CONFIGS["modE"]
 
 
+def test_the_code_configs_differ_from_their_table_1_rows_in_one_field():
+    from dqn_lessons.config import PAPER_CODE_CONFIGS
+
+    expected = {
+        "cl1_3x64": ("cl1", {"hidden_sizes": (64, 64, 64)}),
+        "norm8_3x64": ("norm8", {"hidden_sizes": (64, 64, 64)}),
+        "quant_width": ("quant", {"quantile_binning": "width_fallback"}),
+    }
+    assert set(PAPER_CODE_CONFIGS) == set(expected)
+    for name, (row, changes) in expected.items():
+        config, base = PAPER_CODE_CONFIGS[name], PAPER_CONFIGS[row]
+        assert config.name == name
+        differing = {
+            f.name: getattr(config, f.name)
+            for f in dataclasses.fields(config)
+            if getattr(config, f.name) != getattr(base, f.name) and f.name != "name"
+        }
+        assert differing == changes, name
+
+
 def test_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         PAPER_CONFIGS["cl1"].gamma = 0.9

@@ -31,6 +31,9 @@ FACTORIES = {
     "quantile_width": lambda capacity, seed: QuantileMemory(
         capacity, STATE_DIM, seed=seed, binning="width"
     ),
+    "quantile_width_fallback": lambda capacity, seed: QuantileMemory(
+        capacity, STATE_DIM, seed=seed, binning="width_fallback"
+    ),
     "cluster_uniform": lambda capacity, seed: ClusterMemory(
         capacity, STATE_DIM, n_clusters=min(4, capacity), seed=seed
     ),
@@ -290,7 +293,7 @@ def test_replay_indices_are_storage_slots():
 @given(
     capacity=st.integers(1, 30),
     values=st.lists(st.integers(-3, 3), min_size=1, max_size=100),
-    binning=st.sampled_from(["rank", "width"]),
+    binning=st.sampled_from(["rank", "width", "width_fallback"]),
 )
 def test_quantile_incremental_order_equals_a_fresh_sort(capacity, values, binning):
     # Few distinct values, so ties (and evicting one of several equal values) are common.
@@ -350,6 +353,43 @@ def test_quantile_width_bins_refill_empty_bins_and_count_them():
     assert memory.last_refills == 15 + 14
     memory.sample(64)
     assert memory.refills == 2 * 29
+
+
+def test_quantile_width_fallback_draws_a_feature_uniformly_when_one_of_its_bins_is_empty():
+    """The paper's code: pandas raised on an empty bin and its except branch took
+    random.sample(range(2000), 16) for that feature: 16 distinct uniform transitions."""
+    memory = QuantileMemory(100, STATE_DIM, seed=0, binning="width_fallback")
+    for i in range(100):  # feature 0 constant, feature 1 two values, 2 and 3 spread evenly
+        memory.add([0.5, float(i % 2), float(i), -float(i)], 0, float(i), [0.0] * 4, False)
+    edges = np.linspace(0.0, 99.0, 17)  # feature 2 holds 0..99 at slots 0..99, feature 3 -0..-99
+
+    def width_bin(values):  # right-closed, the first bin including the minimum (pandas.cut)
+        return np.clip(np.searchsorted(edges, values, side="left") - 1, 0, 15)
+
+    spread = np.zeros(16, dtype=np.int64)
+    for _ in range(50):
+        batch = memory.sample(64)
+        assert len(batch.rewards) == 64
+        assert memory.last_refills == 16 + 16  # features 0 and 1 fall back entirely
+        for feature in (0, 1):
+            drawn = batch.indices[16 * feature : 16 * (feature + 1)]
+            assert len(set(drawn.tolist())) == 16  # without replacement
+            spread += np.bincount(width_bin(drawn.astype(float)), minlength=16)
+        # features 2 and 3 have no empty bin: one draw from each of their 16 bins, in order
+        np.testing.assert_array_equal(width_bin(batch.states[32:48, 2]), np.arange(16))
+        np.testing.assert_array_equal(width_bin(-batch.states[48:64, 3])[::-1], np.arange(16))
+    assert spread.min() > 0  # the fallen-back draws reach the whole memory
+
+
+def test_quantile_width_fallback_equals_width_when_no_bin_is_empty():
+    memories = [QuantileMemory(64, 2, seed=3, binning=b) for b in ("width", "width_fallback")]
+    for memory in memories:
+        for i in range(64):
+            memory.add([float(i), float(i * 7 % 64)], 0, float(i), [0.0, 0.0], False)
+    for _ in range(5):
+        first, second = (memory.sample(32) for memory in memories)
+        np.testing.assert_array_equal(first.indices, second.indices)
+        assert memories[1].last_refills == 0
 
 
 def test_quantile_width_bins_match_pandas_cut_edges():
