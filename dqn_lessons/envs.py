@@ -28,14 +28,26 @@ ENVIRONMENTS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
 """The tasks a training run can use: the paper's CartPole and lesson 10's three."""
 
 
-class FinalRewardWrapper(gym.Wrapper):
+class FinalRewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Replace the reward of the step that terminates an episode by ``final_reward``.
 
     Only ``terminated`` steps are changed; a step that is merely ``truncated`` (the time
     limit) keeps its ordinary reward, because the agent did nothing wrong there.
+
+    The wrapper records its constructor arguments (``RecordConstructorArgs``), so the wrapped
+    env's ``spec`` lists it with its ``final_reward`` and ``gymnasium.make(env.spec)`` rebuilds
+    the same env — what vector envs, ``gymnasium.utils.env_checker.check_env`` and other
+    libraries do with a spec.
+
+    >>> env = make_cartpole(final_reward=-1.0)
+    >>> [(w.name, w.kwargs) for w in env.spec.additional_wrappers]
+    [('FinalRewardWrapper', {'final_reward': -1.0})]
+    >>> gym.make(env.spec).final_reward
+    -1.0
     """
 
     def __init__(self, env: gym.Env, final_reward: float = 0.0):
+        gym.utils.RecordConstructorArgs.__init__(self, final_reward=final_reward)
         super().__init__(env)
         self.final_reward = float(final_reward)
 
@@ -54,7 +66,8 @@ def make_cartpole(
     Args:
         max_episode_steps: time limit of an episode (the paper: 4000; gymnasium: 500).
         final_reward: reward of the terminating step (the paper: 0; gymnasium: 1).
-        render_mode: ``None`` or ``"rgb_array"`` (frames for an inline animation).
+        render_mode: ``None``, ``"rgb_array"`` (frames for an inline animation) or
+            ``"human"`` (a pygame window).
 
     Returns:
         A ``gymnasium.Env``. Reaching the limit gives ``truncated=True, terminated=False``.

@@ -128,3 +128,61 @@ def test_make_env_rejects_bad_input_by_name():
         make_env("Acrobot-v1", max_episode_steps=0)
     with pytest.raises(ValueError, match="render_mode"):
         make_env("Acrobot-v1", render_mode="ansi")
+
+
+# -- gymnasium's own checker, and recreating an env from its spec -------------------------------
+
+import gymnasium as gym  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+EVERY_ENV = {
+    "make_cartpole()": lambda: make_cartpole(),
+    "make_cartpole(final_reward=-5)": lambda: make_cartpole(
+        max_episode_steps=50, final_reward=-5.0
+    ),
+    "make_frozen_lake()": lambda: make_frozen_lake(),
+    "make_frozen_lake('8x8', False)": lambda: make_frozen_lake("8x8", is_slippery=False),
+    **{f"make_env({env_id!r})": (lambda e=env_id: make_env(e)) for env_id in ENVIRONMENTS},
+    **{
+        f"make_env({env_id!r}, 300, 0.0)": (lambda e=env_id: make_env(e, 300, 0.0))
+        for env_id in ENVIRONMENTS
+    },
+}
+
+
+@pytest.mark.parametrize("name", list(EVERY_ENV))
+def test_every_env_passes_gymnasiums_env_checker(name, monkeypatch):
+    # check_env also re-makes the env from its spec in each declared render mode ("human"
+    # included): a dummy video driver lets pygame do that without a display.
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    env = EVERY_ENV[name]()
+    check_env(env)  # raises on any failure (a wrapper whose spec cannot rebuild it, among them)
+    env.close()
+
+
+@pytest.mark.parametrize("final_reward", [0.0, -5.0])
+def test_an_env_made_from_its_spec_is_the_same_env(final_reward):
+    env = make_env("CartPole-v1", 300, final_reward)
+    again = gym.make(env.spec)
+    assert again.spec == env.spec and again.spec.max_episode_steps == 300
+    for e in (env, again):
+        e.reset(seed=4)
+    for _ in range(300):  # always left: the pole falls, and the final step gets final_reward
+        a, b = env.step(0), again.step(0)
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]
+        if a[2] or a[3]:
+            break
+    assert a[2] and a[1] == final_reward
+
+
+def test_a_paper_cartpole_pickles_and_comes_back_the_same():
+    import pickle
+
+    env = make_cartpole()
+    env.reset(seed=2)
+    copy = pickle.loads(pickle.dumps(env))
+    for action in (0, 1, 1, 0, 0):
+        a, b = env.step(action), copy.step(action)
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]
