@@ -1,0 +1,1 @@
+"""Registries of the quoted values of the lessons' prose (tests/prose/harness.py says how)."""
