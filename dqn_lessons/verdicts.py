@@ -1,7 +1,8 @@
 """The one rule that turns run scores into a verdict: better, worse, no better, or cannot tell.
 
 Every verdict the course prints — in a lesson, the README or a report — comes from
-:func:`decide_family` (or :func:`decide`, a family of one). The rule was fixed before the
+:func:`decide_pairs` (through :func:`planned_verdicts`, :func:`decide_family` or :func:`decide`,
+a family of one), and each planned comparison belongs to one family of :data:`FAMILIES`. The rule was fixed before the
 seeds that decide it ran (``results/paper/ANALYSIS_PLAN.md``):
 
 1. **The test.** A two-sided permutation test of the difference in mean run scores (variant −
@@ -28,7 +29,7 @@ could detect with 80 % power.
 >>> scores = {"cl1": [236.0, 265.0, 250.0, 241.0, 255.0, 248.0],
 ...           "norm8": [279.0, 290.0, 300.0, 285.0, 295.0, 288.0],
 ...           "modE": [240.0, 251.0, 249.0, 262.0, 238.0, 247.0]}
->>> verdicts = decide_family(scores, baseline="cl1", margin=20.0)
+>>> verdicts = decide_family(scores, baseline="cl1", margin=20.0)  # norm8 and modE vs cl1
 >>> [(v.variant, v.outcome) for v in verdicts]
 [('norm8', 'better'), ('modE', 'no better')]
 >>> verdicts[0].family_size
@@ -53,11 +54,20 @@ __all__ = [
     "PERMUTATIONS",
     "POWER",
     "Verdict",
+    "FAMILIES",
+    "Family",
+    "PAPER_FAMILIES",
+    "TABLE1_MARGIN",
+    "TASK_FAMILIES",
+    "Verdicts",
     "decide",
     "decide_family",
+    "decide_pairs",
     "detectable_difference",
     "holm",
     "permutation_p_value",
+    "planned_verdicts",
+    "seed_scores_of",
 ]
 
 ALPHA = 0.05
@@ -247,23 +257,22 @@ class Verdict:
         return text + f"; these seeds detect ±{self.detectable:.{digits}f} with 80 % power"
 
 
-def decide_family(
+def decide_pairs(
     run_scores: Mapping[str, Sequence[float] | np.ndarray],
-    baseline: str,
-    variants: Sequence[str] | None = None,
+    pairs: Sequence[tuple[str, str]],
     margin: float | None = None,
     alpha: float = ALPHA,
     n_resamples: int = 10_000,
     n_permutations: int = PERMUTATIONS,
     seed: int = 0,
 ) -> list[Verdict]:
-    """Decide every variant of a family against ``baseline`` by the course's one rule.
+    """Decide a family of comparisons by the course's one rule (the module docstring).
+
+    This is the function every verdict of the course comes from.
 
     Args:
         run_scores: ``{config: (n,) run scores}``, at least two runs each.
-        baseline: the configuration every variant is compared with.
-        variants: the family, in order (default: every other configuration of
-            ``run_scores``, in its order).
+        pairs: the family: ``(variant, baseline)`` pairs, in order, each pair once.
         margin: the non-superiority margin in score units (None: never "no better").
         alpha: the family-wise error rate, in (0, 1).
         n_resamples: bootstrap resamples per interval.
@@ -273,24 +282,25 @@ def decide_family(
             p-value does).
 
     Returns:
-        One :class:`Verdict` per variant, in order.
+        One :class:`Verdict` per pair, in order.
 
     Raises:
-        ValueError: for a baseline or variant not in ``run_scores``, an empty family, a
-            variant equal to the baseline, fewer than two runs, or a bad margin or alpha.
+        ValueError: for a config not in ``run_scores``, an empty family, a pair of a config
+            with itself or a repeated pair, fewer than two runs, or a bad margin, alpha or seed.
     """
-    if not isinstance(run_scores, Mapping) or baseline not in run_scores:
-        raise ValueError(f"baseline must be a config of run_scores, got {baseline!r}")
-    if variants is None:
-        variants = [name for name in run_scores if name != baseline]
-    variants = list(variants)
-    if not variants:
-        raise ValueError("variants must name at least one config besides the baseline")
-    for name in variants:
-        if name not in run_scores or name == baseline:
+    if not isinstance(run_scores, Mapping):
+        raise ValueError(f"run_scores must be a mapping {{config: run scores}}, got {run_scores!r}")
+    pairs = [tuple(pair) for pair in pairs]
+    if not pairs:
+        raise ValueError("pairs must hold at least one (variant, baseline) pair")
+    for pair in pairs:
+        if len(pair) != 2 or pair[0] == pair[1] or any(name not in run_scores for name in pair):
             raise ValueError(
-                f"variants must be configs of run_scores other than {baseline!r}, got {name!r}"
+                f"pairs must be (variant, baseline) of two different configs of run_scores "
+                f"{sorted(run_scores)}, got {pair!r}"
             )
+    if len(set(pairs)) != len(pairs):
+        raise ValueError(f"pairs must not repeat a comparison, got {pairs}")
     if margin is not None and not (
         isinstance(margin, (int, float)) and not isinstance(margin, bool) and margin > 0
     ):
@@ -299,16 +309,17 @@ def decide_family(
         raise ValueError(f"alpha must be a float in (0, 1), got {alpha!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise ValueError(f"seed must be an int (one stream per comparison), got {seed!r}")
-    y = _check_values(f"run_scores[{baseline!r}]", run_scores[baseline], minimum=2)
+    names = {name for pair in pairs for name in pair}
     samples = {
         name: _check_values(f"run_scores[{name!r}]", run_scores[name], minimum=2)
-        for name in variants
+        for name in sorted(names)
     }
-    p_values = [permutation_p_value(x, y, n_permutations, seed) for x in samples.values()]
+    p_values = [permutation_p_value(samples[v], samples[b], n_permutations, seed) for v, b in pairs]
     adjusted = holm(p_values)
-    m = len(variants)
+    m = len(pairs)
     verdicts = []
-    for (name, x), p, p_adj in zip(samples.items(), p_values, adjusted, strict=True):
+    for (name, baseline), p, p_adj in zip(pairs, p_values, adjusted, strict=True):
+        x, y = samples[name], samples[baseline]
         bca = difference_ci(x, y, n_resamples=n_resamples, seed=seed)
         percentile = _percentile_difference(x, y, n_resamples, seed)
         difference = float(x.mean() - y.mean())
@@ -342,6 +353,33 @@ def decide_family(
     return verdicts
 
 
+def decide_family(
+    run_scores: Mapping[str, Sequence[float] | np.ndarray],
+    baseline: str,
+    variants: Sequence[str] | None = None,
+    margin: float | None = None,
+    **options,
+) -> list[Verdict]:
+    """Every variant against one ``baseline``: :func:`decide_pairs` of ``(variant, baseline)``.
+
+    ``variants`` defaults to every other configuration of ``run_scores``, in its order;
+    ``options`` are those of :func:`decide_pairs`.
+    """
+    if not isinstance(run_scores, Mapping) or baseline not in run_scores:
+        raise ValueError(f"baseline must be a config of run_scores, got {baseline!r}")
+    if variants is None:
+        variants = [name for name in run_scores if name != baseline]
+    variants = list(variants)
+    if not variants:
+        raise ValueError("variants must name at least one config besides the baseline")
+    for name in variants:
+        if name not in run_scores or name == baseline:
+            raise ValueError(
+                f"variants must be configs of run_scores other than {baseline!r}, got {name!r}"
+            )
+    return decide_pairs(run_scores, [(name, baseline) for name in variants], margin, **options)
+
+
 def decide(
     variant,
     baseline,
@@ -349,14 +387,12 @@ def decide(
     names: tuple[str, str] = ("variant", "baseline"),
     seed: int = 0,
 ) -> Verdict:
-    """One comparison on its own (a family of one): :func:`decide_family` with two samples.
+    """One comparison on its own (a family of one).
 
     >>> decide([300.0, 310.0, 305.0, 295.0], [200.0, 210.0, 205.0, 195.0]).outcome
     'better'
     """
-    return decide_family(
-        {names[0]: variant, names[1]: baseline}, baseline=names[1], margin=margin, seed=seed
-    )[0]
+    return decide_pairs({names[0]: variant, names[1]: baseline}, [names], margin, seed=seed)[0]
 
 
 def _percentile_difference(x: np.ndarray, y: np.ndarray, n_resamples: int, seed: int) -> Interval:
@@ -366,7 +402,7 @@ def _percentile_difference(x: np.ndarray, y: np.ndarray, n_resamples: int, seed:
 
 
 # ----------------------------------------------------------------------------------------------
-# The analysis plan of the paper's comparison (results/paper/ANALYSIS_PLAN.md), as code
+# The planned families (results/paper/ANALYSIS_PLAN.md), as code
 # ----------------------------------------------------------------------------------------------
 
 TABLE1_MARGIN = 20.0
@@ -375,57 +411,134 @@ about 7 % of cl1's mean run score over the first 10 seeds (274.0), and under hal
 paper reports for norm8 over its plain DQN (279 − 236 = 43). A variant whose gain is surely
 smaller than this is "no better"."""
 
-PAPER_FAMILIES: dict[str, tuple[str, tuple[str, ...]]] = {
-    "Table 1": ("cl1", ("modE", "quant", "rec4", "rec8", "norm4", "norm8")),
-    "the paper code's network": ("cl1_3x64", ("norm8_3x64",)),
-    "the text's ε rule and the code's bins": ("cl1", ("modE_text", "quant_width")),
-    "lesson 09 against cl1": ("cl1", ("per", "cl1_target", "cl1_double")),
-    "lesson 09 against norm8": ("norm8", ("norm8_target", "norm8_double")),
-}
-"""Each family: its baseline and its variants. Holm's correction runs within a family."""
+
+@dataclass(frozen=True)
+class Family:
+    """Comparisons decided together: Holm's correction runs over the pairs of one family."""
+
+    name: str
+    """What the family asks, e.g. ``"Table 1"``."""
+    pairs: tuple[tuple[str, str], ...]
+    """``(variant, baseline)`` pairs."""
+    margin: float | None = TABLE1_MARGIN
+    """The non-superiority margin (None: "no better" is not asked)."""
+
+
+def _against(baseline: str, variants: Sequence[str]) -> tuple[tuple[str, str], ...]:
+    return tuple((variant, baseline) for variant in variants)
+
+
+_TABLE1_VARIANTS = ("modE", "quant", "rec4", "rec8", "norm4", "norm8")
+
+PAPER_FAMILIES: tuple[Family, ...] = (
+    Family("Table 1", _against("cl1", _TABLE1_VARIANTS)),
+    # the paper's claim 1, "norm8 is best": the other variants against norm8 (norm8 against cl1
+    # is Table 1's comparison: one comparison, one family, one verdict)
+    Family("Table 1 against norm8", _against("norm8", _TABLE1_VARIANTS[:-1])),
+    Family("the paper code's network", _against("cl1_3x64", ("norm8_3x64",))),
+    Family("the text's ε rule and the code's bins", _against("cl1", ("modE_text", "quant_width"))),
+    Family("lesson 09: prioritized replay", _against("cl1", ("per",))),
+    Family("lesson 09: target networks on cl1", _against("cl1", ("cl1_target", "cl1_double"))),
+    Family(
+        "lesson 09: target networks on norm8", _against("norm8", ("norm8_target", "norm8_double"))
+    ),
+)
+"""The CartPole families of the analysis plan (lessons 08 and 09, the README, ``report``)."""
+
+TASKS = ("acrobot", "mountaincar", "lunarlander")
+_TASK_MEMORIES = ("quant", "norm4", "norm8", "rec4", "rec8", "norm8_std", "per")
+
+TASK_FAMILIES: tuple[Family, ...] = tuple(
+    Family(task, _against(f"{task}_uniform", [f"{task}_{m}" for m in _TASK_MEMORIES]), None)
+    for task in TASKS
+) + (
+    Family(
+        "LunarLander's learning-rate follow-up",
+        (
+            ("lunarlander_per_lr4", "lunarlander_per"),
+            ("lunarlander_per_lr4", "lunarlander_uniform_lr4"),
+            ("lunarlander_uniform_lr4", "lunarlander_uniform"),
+            ("lunarlander_per_lr4", "lunarlander_uniform"),
+        ),
+        None,
+    ),
+)
+"""Lesson 10's families: each task's seven memories against its uniform memory, and the four
+questions of the learning-rate follow-up."""
+
+FAMILIES: tuple[Family, ...] = PAPER_FAMILIES + TASK_FAMILIES
+"""Every planned family. A comparison belongs to one family only (tested), so it has one
+verdict wherever it is printed."""
 
 FRESH_SEEDS_FROM = 10
-"""Seeds 0–9 of the Table 1 configurations were seen before this plan was written; seeds from
-this one on were not. :func:`paper_verdicts` with ``fresh_only=True`` decides on them alone."""
+"""Seeds 0–9 of the Table 1 configurations were seen before the plan was written; seeds from
+this one on were not. :func:`planned_verdicts` with ``fresh_only=True`` decides on them alone."""
 
 
-def paper_verdicts(
-    seed_scores: Mapping[str, Mapping[int, float]],
+class Verdicts(dict):
+    """``{(variant, baseline): Verdict}`` of :func:`planned_verdicts`, with ``families``:
+    ``{family name: [Verdict, ...]}`` in the plan's order."""
+
+    def __init__(self, *args, families: dict[str, list[Verdict]] | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.families = families or {}
+
+    def of(self, variant: str, baseline: str) -> Verdict | None:
+        """The verdict of ``variant`` against ``baseline``, or None if it was not decided."""
+        return self.get((variant, baseline))
+
+
+def planned_verdicts(
+    run_scores: Mapping[str, Mapping[int, float] | Sequence[float] | np.ndarray],
+    families: Sequence[Family] = FAMILIES,
     fresh_only: bool = False,
-    margin: float = TABLE1_MARGIN,
-) -> dict[str, list[Verdict]]:
-    """The verdicts of :data:`PAPER_FAMILIES` over the runs present.
+    seed: int = 0,
+    n_resamples: int = 10_000,
+) -> Verdicts:
+    """The verdicts of the planned ``families`` over the runs present.
+
+    Pass *every* run loaded, not only those a cell shows: a family's correction runs over its
+    members that have runs, so a verdict does not depend on which of them a cell displays.
 
     Args:
-        seed_scores: ``{config: {seed: run score}}`` (:func:`seed_scores_of` makes it from a
-            results folder). A family is decided over the configs that have at least two runs;
-            a variant with fewer is left out of it (and of its correction).
-        fresh_only: decide on the seeds from :data:`FRESH_SEEDS_FROM` on only (the
-            confirmation of the plan).
-        margin: the non-superiority margin.
+        run_scores: ``{config: run scores}``, each an array or ``{seed: run score}`` (needed
+            for ``fresh_only``). A pair is decided when both of its configs have at least two
+            runs; a family is corrected over its decided pairs.
+        families: the families (default: all of :data:`FAMILIES`).
+        fresh_only: decide on the seeds from :data:`FRESH_SEEDS_FROM` on only.
+        seed: the seed of every test and interval.
+        n_resamples: bootstrap resamples per interval.
 
     Returns:
-        ``{family name: [Verdict, ...]}``, families with a baseline and at least one variant.
+        A :class:`Verdicts` mapping.
+
+    Raises:
+        ValueError: for ``fresh_only`` without seeds, or bad scores.
     """
-    if not isinstance(seed_scores, Mapping):
-        raise ValueError(
-            f"seed_scores must be a mapping {{config: {{seed: score}}}}, got {seed_scores!r}"
-        )
-    kept = {
-        name: [
-            score
-            for seed, score in sorted(by_seed.items())
-            if not fresh_only or seed >= FRESH_SEEDS_FROM
-        ]
-        for name, by_seed in seed_scores.items()
-    }
-    kept = {name: scores for name, scores in kept.items() if len(scores) >= 2}
-    decided = {}
-    for family, (baseline, variants) in PAPER_FAMILIES.items():
-        present = [name for name in variants if name in kept]
-        if baseline in kept and present:
-            decided[family] = decide_family(kept, baseline, present, margin=margin)
-    return decided
+    if not isinstance(run_scores, Mapping):
+        raise ValueError(f"run_scores must be a mapping {{config: scores}}, got {run_scores!r}")
+    kept = {}
+    for name, scores in run_scores.items():
+        if isinstance(scores, Mapping):
+            values = [
+                s for k, s in sorted(scores.items()) if not fresh_only or k >= FRESH_SEEDS_FROM
+            ]
+        elif fresh_only:
+            raise ValueError(f"fresh_only needs {{seed: score}} for each config, got {name!r}")
+        else:
+            values = list(np.asarray(scores, dtype=np.float64))
+        if len(values) >= 2:
+            kept[name] = values
+    decided: dict[str, list[Verdict]] = {}
+    index = {}
+    for family in families:
+        pairs = [pair for pair in family.pairs if pair[0] in kept and pair[1] in kept]
+        if pairs:
+            decided[family.name] = decide_pairs(
+                kept, pairs, family.margin, seed=seed, n_resamples=n_resamples
+            )
+            index.update({(v.variant, v.baseline): v for v in decided[family.name]})
+    return Verdicts(index, families=decided)
 
 
 def seed_scores_of(results) -> dict[str, dict[int, float]]:

@@ -8,15 +8,15 @@ from scipy import stats as scipy_stats
 
 from dqn_lessons.experiments import load_results
 from dqn_lessons.verdicts import (
+    FAMILIES,
     FRESH_SEEDS_FROM,
     OUTCOMES,
-    PAPER_FAMILIES,
     decide,
     decide_family,
     detectable_difference,
     holm,
-    paper_verdicts,
     permutation_p_value,
+    planned_verdicts,
     seed_scores_of,
 )
 
@@ -134,17 +134,58 @@ def test_decide_family_names_the_bad_parameter(kwargs, name):
         decide_family(SEPARATED, **kwargs)
 
 
-def test_paper_verdicts_decides_the_planned_families_and_can_keep_only_fresh_seeds():
+def test_planned_verdicts_decides_the_planned_families_and_can_keep_only_fresh_seeds():
     rng = np.random.default_rng(0)
     seed_scores = {
         name: {seed: float(rng.normal(270, 30)) for seed in range(14)}
-        for name in ("cl1", "modE", "norm8", "norm8_target")
+        for name in ("cl1", "modE", "norm8", "norm8_target", "unplanned")
     }
-    decided = paper_verdicts(seed_scores)
-    assert set(decided) == {"Table 1", "lesson 09 against norm8"}
-    assert [v.variant for v in decided["Table 1"]] == ["modE", "norm8"]
-    assert decided["Table 1"][0].n_variant == 14
-    fresh = paper_verdicts(seed_scores, fresh_only=True)
-    assert fresh["Table 1"][0].n_variant == 14 - FRESH_SEEDS_FROM
-    for baseline, variants in PAPER_FAMILIES.values():
-        assert baseline not in variants
+    decided = planned_verdicts(seed_scores)
+    assert list(decided.families) == [
+        "Table 1",
+        "Table 1 against norm8",
+        "lesson 09: target networks on norm8",
+    ]
+    assert [v.variant for v in decided.families["Table 1"]] == ["modE", "norm8"]
+    assert decided.of("modE", "cl1").n_variant == 14 and decided.of("modE", "cl1").family_size == 2
+    assert decided.of("unplanned", "cl1") is None
+    fresh = planned_verdicts(seed_scores, fresh_only=True)
+    assert fresh.of("modE", "cl1").n_variant == 14 - FRESH_SEEDS_FROM
+    with pytest.raises(ValueError, match="fresh_only"):
+        planned_verdicts({"cl1": [1.0, 2.0], "modE": [1.0, 2.0]}, fresh_only=True)
+
+
+def test_a_familys_correction_runs_over_its_members_that_have_runs():
+    rng = np.random.default_rng(5)
+    scores = {name: rng.normal(270, 30, 10) for name in ("cl1", "modE", "quant", "rec4", "norm8")}
+    everything = planned_verdicts(scores)
+    assert everything.of("norm8", "cl1").family_size == 4  # Table 1's members with runs
+
+
+def test_every_planned_comparison_belongs_to_one_family_only():
+    seen = {}
+    for family in FAMILIES:
+        assert family.pairs, family.name
+        for variant, baseline in family.pairs:
+            key = frozenset((variant, baseline))  # a comparison and its reverse are one question
+            assert key not in seen, f"{variant} vs {baseline} in {seen.get(key)} and {family.name}"
+            seen[key] = family.name
+
+
+def test_the_planned_configs_exist():
+    from dqn_lessons.experiments import KNOWN_CONFIGS
+
+    for family in FAMILIES:
+        for pair in family.pairs:
+            assert set(pair) <= set(KNOWN_CONFIGS), (family.name, pair)
+
+
+@pytest.mark.parametrize(
+    "pairs",
+    [[], [("up", "up")], [("up", "base"), ("up", "base")], [("up", "missing")], [("up",)]],
+)
+def test_decide_pairs_rejects_a_bad_family(pairs):
+    from dqn_lessons.verdicts import decide_pairs
+
+    with pytest.raises(ValueError, match="pairs"):
+        decide_pairs(SEPARATED, pairs)
