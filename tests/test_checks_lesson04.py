@@ -28,8 +28,12 @@ def text_rule(
     floor_at_base=True,
     decay_first=False,
     average_before_any=False,
+    ignore_prior=False,
+    count_current=False,
 ):
     """The reference (defaults) and its typical mistakes (switches)."""
+    if ignore_prior:
+        prior_scores = ()
     base = raised = start
     scores = list(prior_scores)
     epsilons = []
@@ -49,7 +53,10 @@ def text_rule(
                 }[average_of]
             else:
                 average = 0.0 if average_before_any else None
-            above = average is not None and (t >= average if compare == ">=" else t > average)
+            steps = t + 1 if count_current else t
+            above = average is not None and (
+                steps >= average if compare == ">=" else steps > average
+            )
             if above:  # without `reset`, the rise goes on from where the last one stopped
                 raised = raised + increment
                 if cap:
@@ -89,12 +96,12 @@ def text_rule_epsilons(episode_lengths, start, minimum, maximum, decay, incremen
 
 def test_text_rule_reference_passes(capsys):
     check_text_rule(text_rule_epsilons)
-    assert "all 8 checks passed" in capsys.readouterr().out
+    assert "all 9 checks passed" in capsys.readouterr().out
 
 
 def test_text_rule_switchable_reference_passes(capsys):
     check_text_rule(exercise("04.1", "the text rule")(text_rule))
-    assert "all 8 checks passed" in capsys.readouterr().out
+    assert "all 9 checks passed" in capsys.readouterr().out
 
 
 def test_text_rule_unfinished_is_not_done():
@@ -107,7 +114,11 @@ def test_text_rule_unfinished_is_not_done():
 
 
 TEXT_MISTAKES = {
-    ">= instead of >": (dict(compare=">="), "steps so far equal to the average", "not t >="),
+    ">= instead of >": (
+        dict(compare=">="),
+        "steps so far equal to the average",
+        "is not above it",
+    ),
     "an average of 0 before any episode finished": (
         dict(average_before_any=True),
         "no episode finished yet",
@@ -139,7 +150,23 @@ TEXT_MISTAKES = {
         "the base decays",
         "THEN decay it",
     ),
+    "prior_scores ignored": (
+        dict(ignore_prior=True),
+        "prior scores only",
+        "already make a running average",
+    ),
+    "the current step counted (t + 1 > average)": (
+        dict(count_current=True),
+        "prior scores only",
+        "counts the steps already taken in the episode",
+    ),
 }
+
+
+def test_text_rule_catalogue_has_distinct_hints():
+    hints = [hint for _, _, hint in TEXT_MISTAKES.values()]
+    assert len(TEXT_MISTAKES) >= 5
+    assert len(set(hints)) == len(hints)
 
 
 @pytest.mark.parametrize("name", list(TEXT_MISTAKES))
@@ -192,8 +219,15 @@ def code_rule(
     clip=False,
     reset_to="minimum",
     average_of="scored",
+    fixed_margin=False,
+    fixed_factor=False,
+    compare=">",
 ):
     """The reference (defaults) and its typical mistakes (switches)."""
+    if fixed_margin:
+        scoring_margin = 0.01
+    if fixed_factor:
+        increment = 0.1
     base = epsilon = start
     scored_total, scored = 0.0, 0
     all_total, all_count = float(sum(prior_scores)), len(prior_scores)
@@ -212,7 +246,8 @@ def code_rule(
             i = t + 1 if count_current else t
             total, e = (scored_total, scored) if average_of == "scored" else (all_total, all_count)
             if threshold == "code":
-                above = i > (total + i) / (e + 2)
+                bar = (total + i) / (e + 2)
+                above = i >= bar if compare == ">=" else i > bar
             else:  # the plain average of the completed episodes
                 above = e > 0 and i > total / e
             if above and epsilon < maximum:
@@ -270,12 +305,12 @@ def code_rule_epsilons(
 
 def test_code_rule_reference_passes(capsys):
     check_code_rule(code_rule_epsilons)
-    assert "all 7 checks passed" in capsys.readouterr().out
+    assert "all 9 checks passed" in capsys.readouterr().out
 
 
 def test_code_rule_switchable_reference_passes(capsys):
     check_code_rule(exercise("04.2", "the code rule")(code_rule))
-    assert "all 7 checks passed" in capsys.readouterr().out
+    assert "all 9 checks passed" in capsys.readouterr().out
 
 
 def test_code_rule_unfinished_is_not_done():
@@ -309,13 +344,13 @@ CODE_MISTAKES = {
     ),
     "i = t (the current step not counted)": (
         dict(count_current=False),
-        "i > total / (e + 1)",
-        "i = t + 1",
+        "the code's threshold",
+        "counts the current step",
     ),
     "the plain average of the scored episodes": (
         dict(threshold="average"),
-        "i > total / (e + 1)",
-        "strictly greater",
+        "the code's threshold",
+        "not the plain mean",
     ),
     "the average over all episodes": (
         dict(average_of="all"),
@@ -328,7 +363,28 @@ CODE_MISTAKES = {
         "go back to the minimum",
         "not back to the base",
     ),
+    "the code's 0.01 instead of scoring_margin": (
+        dict(fixed_margin=True),
+        "scoring_margin = 0.05",
+        "use the argument",
+    ),
+    "the code's factor 1.1 instead of 1 + increment": (
+        dict(fixed_factor=True),
+        "increment = 0.5",
+        "from the `increment` argument",
+    ),
+    ">= at the code's threshold": (
+        dict(compare=">="),
+        "the code's threshold",
+        "comparison is strict",
+    ),
 }
+
+
+def test_code_rule_catalogue_has_distinct_hints():
+    hints = [hint for _, _, hint in CODE_MISTAKES.values()]
+    assert len(CODE_MISTAKES) >= 5
+    assert len(set(hints)) == len(hints)
 
 
 @pytest.mark.parametrize("name", list(CODE_MISTAKES))
@@ -363,3 +419,36 @@ def test_code_rule_rejects_typical_mistakes(name):
     message = str(error.value)
     assert case in message, message
     assert hint in message, message
+
+
+def test_a_late_difference_shows_the_steps_around_it():
+    """A mistake that first shows at step 125 of an episode: the message shows t = 120-130."""
+
+    @exercise("04.1", "the text rule")
+    def late(episode_lengths, start, minimum, maximum, decay, increment, prior_scores=()):
+        epsilons = text_rule_epsilons(
+            episode_lengths, start, minimum, maximum, decay, increment, prior_scores
+        )
+        if len(epsilons) > 200:
+            epsilons[125] += 0.5
+        return epsilons
+
+    with pytest.raises(CheckFailed) as error:
+        check_text_rule(late)
+    message = str(error.value)
+    assert "step 125 overall = episode 2 (length 72), its step t = 36" in message, message
+    assert "t = 31–41" in message, message
+
+
+def test_an_error_in_the_learners_code_shows_the_learners_line():
+    @exercise("04.1", "the text rule")
+    def raises(episode_lengths, start, minimum, maximum, decay, increment, prior_scores=()):
+        scores = {}
+        return [scores[length] for length in episode_lengths]
+
+    with pytest.raises(CheckFailed) as error:
+        check_text_rule(raises)
+    message = str(error.value)
+    assert "raised KeyError: 5" in message, message
+    assert "of `<listcomp>`" in message or "of `raises`" in message, message
+    assert "return [scores[length] for length in episode_lengths]" in message, message

@@ -40,12 +40,25 @@ from __future__ import annotations
 import functools
 import importlib
 import math
-from collections.abc import Callable
+import os
+import sysconfig
+import traceback
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-__all__ = ["CheckFailed", "ExerciseNotDone", "exercise", "Checker", "call"]
+__all__ = [
+    "CheckFailed",
+    "ExerciseNotDone",
+    "exercise",
+    "Checker",
+    "call",
+    "first_difference",
+    "describe_difference",
+    "describe_step_difference",
+    "learner_line",
+]
 
 
 class _ShortTraceback:
@@ -140,6 +153,162 @@ def _describe(value: Any) -> str:
     return text if len(text) < 300 else text[:300] + " …"
 
 
+def _number(value: Any) -> str:
+    return f"{float(value):.6g}" if np.isfinite(value) else repr(float(value))
+
+
+def first_difference(
+    got: Any, expected: Any, atol: float = 1e-6, rtol: float = 1e-6
+) -> tuple[tuple[int, ...], float, float, int] | None:
+    """The first entry (in C order) where two arrays of one shape differ, or None.
+
+    Args:
+        got, expected: array-likes of numbers with the same shape.
+        atol, rtol: the tolerances of :func:`numpy.isclose` (NaN equals NaN).
+
+    Returns:
+        ``(index, expected_value, got_value, n_differing)`` or None when all entries agree.
+
+    >>> first_difference([[1, 2], [3, 4]], [[1, 2], [3, 5]])
+    ((1, 1), 5.0, 4.0, 1)
+    """
+    got_array = np.asarray(got, dtype=float)
+    expected_array = np.asarray(expected, dtype=float)
+    wrong = ~np.isclose(got_array, expected_array, atol=atol, rtol=rtol, equal_nan=True)
+    if not wrong.any():
+        return None
+    flat = int(np.flatnonzero(wrong)[0])
+    index = tuple(int(i) for i in np.unravel_index(flat, expected_array.shape))
+    return index, float(expected_array[index]), float(got_array[index]), int(wrong.sum())
+
+
+def describe_difference(
+    got: Any,
+    expected: Any,
+    atol: float = 1e-6,
+    rtol: float = 1e-6,
+    names: Sequence[str] | None = None,
+) -> str:
+    """Say where an array (a table, a vector) differs from the expected one, without printing it.
+
+    Args:
+        got, expected: what came back and what was expected (array-likes of numbers).
+        atol, rtol: tolerances, as in :func:`first_difference`.
+        names: optional names of the axes (``("s", "a")``) used to spell the index.
+
+    Returns:
+        One sentence: a shape mismatch, or the first differing entry (index, expected, got) and
+        how many entries differ; a short vector (at most 6 entries) is shown whole as well.
+
+    >>> print(describe_difference([[0, 1], [2, 3]], [[0, 1], [2, 4]], names=("s", "a")))
+    first differing entry [s=1, a=1]: expected 4, got 3 (1 of 4 entries differ)
+    """
+    try:
+        got_array = np.asarray(got, dtype=float)
+    except (TypeError, ValueError):
+        return f"expected {_describe(np.asarray(expected))}, got {_describe(got)}"
+    expected_array = np.asarray(expected, dtype=float)
+    if got_array.shape != expected_array.shape:
+        return f"expected an array of shape {expected_array.shape}, got shape {got_array.shape}"
+    found = first_difference(got_array, expected_array, atol, rtol)
+    if found is None:
+        return "no entry differs"
+    index, want, have, count = found
+    if names and len(names) == len(index):
+        where = "[" + ", ".join(f"{n}={i}" for n, i in zip(names, index, strict=True)) + "]"
+    else:
+        where = f"at index {index[0] if len(index) == 1 else index}"
+    text = (
+        f"first differing entry {where}: expected {_number(want)}, got {_number(have)} "
+        f"({count} of {expected_array.size} entries differ)"
+    )
+    if expected_array.ndim == 1 and expected_array.size <= 6:
+        text += f"; expected {_describe(expected_array)}, got {_describe(got_array)}"
+    return text
+
+
+def describe_step_difference(
+    got: Any, expected: Any, atol: float = 1e-9, rtol: float = 1e-9, width: int = 5, name="step"
+) -> str:
+    """Say at which step two sequences first differ, with the steps just around it.
+
+    Unlike a printed prefix (identical when the difference comes late), the window shown is
+    centred on the first differing step.
+
+    Args:
+        got, expected: 1-D sequences of numbers of the same length.
+        atol, rtol: tolerances, as in :func:`first_difference`.
+        width: how many steps to show on each side of the first difference.
+        name: what one entry is called ("step", "episode").
+
+    Returns:
+        One or three lines: the step, expected and got there, then both windows.
+
+    >>> print(describe_step_difference([0, 0, 0, 1, 0], [0, 0, 0, 0, 0], width=1))
+    first difference at step 3: expected 0, got 1
+      steps 2–4, expected: [0.0, 0.0, 0.0]
+                 got:      [0.0, 1.0, 0.0]
+    """
+    got_array = np.asarray(got, dtype=float).ravel()
+    expected_array = np.asarray(expected, dtype=float).ravel()
+    found = first_difference(got_array, expected_array, atol, rtol)
+    if found is None:
+        return "no step differs"
+    (g,), want, have, _ = found
+    lo, hi = max(0, g - width), min(expected_array.size, g + width + 1)
+    label = f"{name}s {lo}–{hi - 1}, expected: "
+    return (
+        f"first difference at {name} {g}: expected {_number(want)}, got {_number(have)}\n"
+        f"  {label}{np.round(expected_array[lo:hi], 6).tolist()}\n"
+        f"  {' ' * (len(label) - len('expected: '))}got:      {np.round(got_array[lo:hi], 6).tolist()}"
+    )
+
+
+_LIBRARY_DIRS = tuple(
+    os.path.realpath(path)
+    for path in {
+        sysconfig.get_paths()[key] for key in ("stdlib", "platstdlib", "purelib", "platlib")
+    }
+)
+_PACKAGE_DIR = os.path.realpath(os.path.dirname(os.path.dirname(__file__)))
+
+
+def _is_learners(filename: str) -> bool:
+    """Whether a traceback frame's file is the learner's (not a library's, not this package's)."""
+    if filename.startswith("<frozen"):
+        return False
+    path = os.path.realpath(filename)
+    inside = (path + os.sep).startswith
+    return not inside(_PACKAGE_DIR + os.sep) and not any(
+        inside(directory + os.sep) for directory in _LIBRARY_DIRS
+    )
+
+
+def learner_line(error: BaseException) -> str:
+    """Where in the learner's code an exception was raised: the deepest frame of their code.
+
+    Args:
+        error: an exception raised while a check ran the learner's function.
+
+    Returns:
+        ``"line 7 of `td_update`: Q[s, a] = …"`` (the line number of the notebook cell or file),
+        plus, when the error was raised deeper, in a library called from that line, where; or
+        "" when no frame of the traceback is the learner's.
+    """
+    frames = traceback.extract_tb(error.__traceback__)
+    mine = [frame for frame in frames if _is_learners(frame.filename)]
+    if not mine:
+        return ""
+    frame = mine[-1]
+    text = f"line {frame.lineno} of `{frame.name}`"
+    if frame.line:
+        text += f": {frame.line.strip()}"
+    if frames[-1] is not frame:
+        deepest = frames[-1]
+        text += f"\n  (raised inside `{deepest.name}` of {os.path.basename(deepest.filename)}, called from that line)"
+    return text
+
+
 def _close(got: Any, expected: Any, atol: float, rtol: float) -> bool:
     if isinstance(expected, (np.ndarray, list, tuple)) and not isinstance(expected, str):
         try:
@@ -161,6 +330,19 @@ def _close(got: Any, expected: Any, atol: float, rtol: float) -> bool:
             return math.isnan(value)
         return math.isclose(value, float(expected), abs_tol=atol, rel_tol=rtol)
     return got == expected
+
+
+def _mismatch(got: Any, expected: Any, atol: float, rtol: float, names=None) -> str:
+    """The message for a failed comparison: the first differing entry of an array."""
+    if isinstance(expected, np.ndarray) or (
+        isinstance(expected, (list, tuple)) and np.asarray(expected).dtype.kind in "fiub"
+    ):
+        try:
+            np.asarray(got, dtype=float)
+        except (TypeError, ValueError):
+            return f"expected {_describe(np.asarray(expected))}, got {_describe(got)}"
+        return describe_difference(got, expected, atol, rtol, names)
+    return f"expected {_describe(expected)}, got {_describe(got)}"
 
 
 class Checker:
@@ -193,16 +375,17 @@ class Checker:
         hint: str = "",
         atol: float | None = None,
         rtol: float | None = None,
+        names: Sequence[str] | None = None,
     ) -> None:
-        """Compare ``got`` with ``expected``; raise :class:`CheckFailed` if they differ."""
+        """Compare ``got`` with ``expected``; raise :class:`CheckFailed` if they differ.
+
+        An array (a table) that differs is not printed whole: the message names its first
+        differing entry (:func:`describe_difference`, with the axes' ``names`` if given).
+        """
         atol = self.atol if atol is None else atol
         rtol = self.rtol if rtol is None else rtol
         if not _close(got, expected, atol, rtol):
-            self.fail(
-                label,
-                f"expected {_describe(expected)}, got {_describe(got)}",
-                hint,
-            )
+            self.fail(label, _mismatch(got, expected, atol, rtol, names), hint)
         self.passed.append(label)
 
     def ok(self, label: str, condition: bool, message: str, hint: str = "") -> None:
@@ -219,7 +402,8 @@ class Checker:
 
 
 def call(check: Checker, label: str, function: Callable, *args, **kwargs) -> Any:
-    """Call the learner's ``function``; an error inside it fails the check with its message.
+    """Call the learner's ``function``; an error inside it fails the check with its message
+    and the learner's line that raised it (see :func:`learner_line`).
 
     :class:`ExerciseNotDone` passes through unchanged (the exercise is not written yet).
     """
@@ -228,7 +412,11 @@ def call(check: Checker, label: str, function: Callable, *args, **kwargs) -> Any
     except ExerciseNotDone:
         raise
     except Exception as error:  # the learner's code raised: say where, briefly
-        check.fail(label, f"your function raised {type(error).__name__}: {error}")
+        where = learner_line(error)
+        message = f"your function raised {type(error).__name__}: {error}"
+        if where:
+            message += f"\n  at {where}"
+        check.fail(label, message)
 
 
 _install_name_error_hint()

@@ -19,12 +19,25 @@ from dqn_lessons.plots.exploration import DEMO_EPISODE_LENGTHS, epsilon_schedule
 __all__ = ["check_text_rule", "check_code_rule"]
 
 
-def _compare(check: Checker, label: str, lengths, got, expected: np.ndarray, hint: str) -> None:
-    """Pass ``label`` if ``got`` equals ``expected`` step by step; else name the first step."""
+def _shifted(got: np.ndarray, expected: np.ndarray, g: int) -> str:
+    """At the first differing step ``g``: is ``got`` one step "early", one step "late" or ""?"""
+    if g + 1 < got.size and np.isclose(got[g], expected[g + 1], rtol=1e-9, atol=1e-12):
+        return "early"
+    if g + 1 < got.size and np.isclose(got[g + 1], expected[g], rtol=1e-9, atol=1e-12):
+        return "late"
+    return ""
+
+
+def _compare(check: Checker, label: str, lengths, got, expected: np.ndarray, hint) -> None:
+    """Pass ``label`` if ``got`` equals ``expected`` step by step; else name the first step.
+
+    ``hint`` is a string, or a function ``(got, expected, step) -> str`` that tells typical
+    mistakes apart from what came back (``step``: the first differing one).
+    """
     try:
         got_array = np.asarray(got, dtype=np.float64).ravel()
     except (TypeError, ValueError):
-        check.fail(label, f"expected an array of {expected.size} ε values, got {got!r}", hint)
+        check.fail(label, f"expected an array of {expected.size} ε values, got {got!r}", "")
     if got_array.size != expected.size:
         check.fail(
             label,
@@ -38,18 +51,34 @@ def _compare(check: Checker, label: str, lengths, got, expected: np.ndarray, hin
         g = int(np.flatnonzero(wrong)[0])
         ends = np.cumsum(lengths)
         episode = int(np.searchsorted(ends, g, side="right"))
-        t = g - (int(ends[episode - 1]) if episode else 0)
-        start = g - t
-        shown = slice(start, min(start + int(lengths[episode]), start + 12))
+        start = int(ends[episode - 1]) if episode else 0
+        t = g - start
+        lo, hi = max(start, g - 5), min(start + int(lengths[episode]), g + 6)
         check.fail(
             label,
-            f"first difference in episode {episode} (length {int(lengths[episode])}) at its step "
-            f"t = {t}: expected ε = {expected[g]:.6g}, got {got_array[g]:.6g}.\n"
-            f"  That episode's first steps, expected: {np.round(expected[shown], 6).tolist()}\n"
-            f"                               got:      {np.round(got_array[shown], 6).tolist()}",
-            hint,
+            f"first difference at step {g} overall = episode {episode} (length "
+            f"{int(lengths[episode])}), its step t = {t}: expected ε = {expected[g]:.6g}, got "
+            f"{got_array[g]:.6g}.\n"
+            f"  That episode's steps t = {lo - start}–{hi - start - 1}, expected: "
+            f"{np.round(expected[lo:hi], 6).tolist()}\n"
+            f"  {' ' * len(f'That episode steps t = {lo - start}–{hi - start - 1},')}  got:      "
+            f"{np.round(got_array[lo:hi], 6).tolist()}",
+            hint(got_array, expected, g) if callable(hint) else hint,
         )
     check.passed.append(label)
+
+
+def _prior_hint(got: np.ndarray, expected: np.ndarray, g: int) -> str:
+    """04.1's case with prior scores only: a rise one step early, or no rise at all?"""
+    if _shifted(got, expected, g) == "early":
+        return (
+            "t counts the steps already taken in the episode (0 at its first step): with an "
+            "average of 3.5 the first step that rises is the first t above 3.5"
+        )
+    return (
+        "prior_scores are episodes completed before learning began: they already make a "
+        "running average (their mean, 3.5 here), so ε may rise in the first episode"
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -68,8 +97,8 @@ _TEXT_CASES = [
             increment=0.01,
             prior_scores=(),
         ),
-        "use the base for this step, THEN decay it: base <- max(minimum, base * (1 - decay)) "
-        "after every step (ε of the first step is `start`)",
+        "use the base for this step, THEN decay it (geometrically, not below the minimum): "
+        "the ε of the very first step is `start` itself",
     ),
     (
         "no episode finished yet: no average, so no rise in the first episode",
@@ -87,6 +116,19 @@ _TEXT_CASES = [
         "from the second episode on the average is the first one's score",
     ),
     (
+        "prior scores only (mean 3.5): the first episode can already rise",
+        dict(
+            episode_lengths=[8],
+            start=0.01,
+            minimum=0.01,
+            maximum=0.2,
+            decay=0.0,
+            increment=0.02,
+            prior_scores=[4, 3],
+        ),
+        _prior_hint,
+    ),
+    (
         "steps so far equal to the average (4): the rise starts at t = 5, not 4",
         dict(
             episode_lengths=[8],
@@ -97,8 +139,8 @@ _TEXT_CASES = [
             increment=0.01,
             prior_scores=[4],
         ),
-        "ε rises only once the steps so far EXCEED the average: t > average, not t >= average "
-        "(t counts the steps already taken: 0 at the episode's first step)",
+        "ε rises only once the steps so far EXCEED the average; a step count equal to it "
+        "is not above it (t counts the steps already taken: 0 at the episode's first step)",
     ),
     (
         "the running average is over ALL completed episodes (prior ones included)",
@@ -140,7 +182,7 @@ _TEXT_CASES = [
             increment=0.01,
             prior_scores=[2],
         ),
-        "the text caps the rise: raised <- min(maximum, raised + increment); ε never goes "
+        "the text caps the rise: the raised ε climbs by one increment per step but never goes "
         "above the maximum",
     ),
     (
@@ -154,8 +196,8 @@ _TEXT_CASES = [
             increment=0.01,
             prior_scores=[2],
         ),
-        "ε is never below the base: ε_t = max(base_t, raised_t); while the base is above the "
-        "maximum (early in training) a rise changes nothing",
+        "ε is never below the base: the larger of the base and the raised value is used; "
+        "while the base is above the maximum (early in training) a rise changes nothing",
     ),
     (
         "the paper's values over the demo run (base from 1.0, increment 0.001)",
@@ -168,8 +210,8 @@ _TEXT_CASES = [
             increment=0.001,
             prior_scores=[15, 22, 30],
         ),
-        "per step: if an episode has finished and t > average: raised <- min(maximum, raised + "
-        "increment), else raised <- base; ε_t = max(base, raised); then decay the base",
+        "all the parts together over a long run: the rise once past the average, the cap, the "
+        "floor at the base, the reset at each episode's end and the base's decay after each step",
     ),
 ]
 
@@ -179,9 +221,11 @@ def check_text_rule(text_rule_epsilons) -> None:
 
     The expected ε come from ``epsilon_schedule(..., mode="linear", rule="text")``, i.e. from
     ``ModifiedEpsilonGreedy(rule="text")``. Cases: the base's decay alone; no rise before any
-    episode has finished; a step count equal to the average (``>``, not ``>=``); the average
-    over all completed episodes, prior ones included; the reset to the base at an episode's end;
-    the cap at the maximum; a base above the maximum; the paper's values over the demo run.
+    episode has finished; prior scores alone (a mean of 3.5: a rise in the first episode,
+    neither missing nor a step early); a step count equal to the average (``>``, not ``>=``);
+    the average over all completed episodes, prior ones included; the reset to the base at an
+    episode's end; the cap at the maximum; a base above the maximum; the paper's values over
+    the demo run.
 
     Args:
         text_rule_epsilons: the learner's function ``(episode_lengths, start, minimum,
@@ -212,6 +256,26 @@ def check_text_rule(text_rule_epsilons) -> None:
 # Exercise 04.2: the paper's code rule
 # ----------------------------------------------------------------------------------------------
 
+
+def _threshold_hint(got: np.ndarray, expected: np.ndarray, g: int) -> str:
+    """04.2's threshold case: did ε rise a step early (a tie), a step late, or otherwise?"""
+    shift = _shifted(got, expected, g)
+    if shift == "early":
+        return (
+            "the code's comparison is strict: a step count equal to its threshold does not rise yet"
+        )
+    if shift == "late":
+        return (
+            "the code counts the current step: its step counter is already 1 at an episode's "
+            "first step"
+        )
+    return (
+        "the code's threshold is not the plain mean of the finished episodes: it counts the "
+        "current episode as if it ended now (its steps so far in the total, and one more "
+        "episode in the count, plus the code's extra one)"
+    )
+
+
 _CODE_CASES = [
     (
         "before scoring (base 0.5 > 0.001 + 0.01): the plain decay, no rise",
@@ -225,8 +289,24 @@ _CODE_CASES = [
             scoring_margin=0.01,
             prior_scores=[2],
         ),
-        "until scoring has begun the code runs the plain schedule: ε = base for this step, "
-        "then base <- max(minimum, base * (1 - decay)); no rise however long the episode",
+        "until scoring has begun the code runs the plain schedule: the base for this step, "
+        "then its decay; no rise however long the episode",
+    ),
+    (
+        "scoring_margin = 0.05: an episode starting with base 0.04 <= 0.051 is scored "
+        "(no decay; no rise either, ε is above the maximum 0.03)",
+        dict(
+            episode_lengths=[5],
+            start=0.04,
+            minimum=0.001,
+            maximum=0.03,
+            decay=0.1,
+            increment=0.1,
+            scoring_margin=0.05,
+            prior_scores=(),
+        ),
+        "scoring begins once an episode starts with the base within `scoring_margin` of the "
+        "minimum -- use the argument, not the code's default of 0.01",
     ),
     (
         "a scored episode ends: ε and the base go back to the minimum (0.001), not 0.008",
@@ -244,7 +324,7 @@ _CODE_CASES = [
         "started from), and the base stays at ε_min from then on",
     ),
     (
-        "the code's threshold i > total / (e + 1), scored from the first episode",
+        "the code's threshold over scored episodes, scored from the first episode",
         dict(
             episode_lengths=[4, 10, 6, 12, 3, 15],
             start=0.005,
@@ -255,9 +335,7 @@ _CODE_CASES = [
             scoring_margin=0.01,
             prior_scores=(),
         ),
-        "with i = t + 1 (the code counts the current step), total = the steps of the "
-        "completed scored episodes + i, and e = the scored episodes including this one: ε "
-        "rises when i > total / (e + 1) -- strictly greater",
+        _threshold_hint,
     ),
     (
         "only scored episodes count: prior episodes and an unscored one first",
@@ -286,23 +364,38 @@ _CODE_CASES = [
             scoring_margin=0.01,
             prior_scores=(),
         ),
-        "the code decides whether scoring has begun once per episode, at its start (base <= "
-        "minimum + scoring_margin); an episode that began before that stays unscored to its end",
+        "the code decides whether scoring has begun once per episode, at its start; an "
+        "episode that began before the base came within the margin stays unscored to its end",
     ),
     (
-        "ε <- 1.1 ε while ε < 0.1: the last step may overshoot the maximum",
+        "increment = 0.5: each rising step multiplies ε by 1.5",
         dict(
-            episode_lengths=[60, 60],
+            episode_lengths=[4, 9],
+            start=0.005,
+            minimum=0.001,
+            maximum=0.5,
+            decay=0.0,
+            increment=0.5,
+            scoring_margin=0.01,
+            prior_scores=(),
+        ),
+        "the rise's factor comes from the `increment` argument (1 + increment), not from the "
+        "code's 1.1",
+    ),
+    (
+        "ε × 1.25 while ε < 0.1: the last step may overshoot the maximum",
+        dict(
+            episode_lengths=[30, 30],
             start=0.005,
             minimum=0.001,
             maximum=0.1,
             decay=0.0,
-            increment=0.1,
+            increment=0.25,
             scoring_margin=0.01,
             prior_scores=(),
         ),
-        "the code multiplies while ε < maximum and does not clip: from 0.005, ×1.1 per step "
-        "stops at 0.005 · 1.1^32 ≈ 0.105, above 0.1",
+        "the code multiplies while ε is below the maximum and does not clip: the last rise may "
+        "end above the maximum (here at ≈ 0.114), and ε stays there",
     ),
     (
         "the paper's code values over the demo run (base from 1.0, ×1.1)",
@@ -316,8 +409,8 @@ _CODE_CASES = [
             scoring_margin=0.01,
             prior_scores=(),
         ),
-        "follow the four parts of the code rule: scoring decided at each episode's start, the "
-        "threshold i > total / (e + 1) over scored episodes, ×(1 + increment) while ε < maximum, "
+        "all four parts of the code rule together over a long run: scoring decided at each "
+        "episode's start, the threshold over scored episodes, the rise while below the maximum, "
         "ε and base to the minimum at a scored episode's end",
     ),
 ]
@@ -327,10 +420,11 @@ def check_code_rule(code_rule_epsilons) -> None:
     """Check exercise 04.2: the paper's public code's rule, step by step, against the package.
 
     The expected ε come from ``epsilon_schedule(..., mode="geometric", rule="code")``, i.e.
-    from ``ModifiedEpsilonGreedy(rule="code")``. Cases: no rise before scoring; the reset to
-    the minimum at a scored episode's end; scoring decided at an episode's start; the code's
-    threshold ``i > total / (e + 1)``; only scored episodes in the average; the overshoot of the
-    maximum; the paper's code values over the demo run.
+    from ``ModifiedEpsilonGreedy(rule="code")``. Cases: no rise before scoring; a
+    ``scoring_margin`` other than 0.01; the reset to the minimum at a scored episode's end; the
+    code's threshold ``i > total / (e + 1)`` (with a tie, and a first-step count); only scored
+    episodes in the average; scoring decided at an episode's start; an ``increment`` other than
+    0.1; the overshoot of the maximum; the paper's code values over the demo run.
 
     Args:
         code_rule_epsilons: the learner's function ``(episode_lengths, start, minimum,
