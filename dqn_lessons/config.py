@@ -54,7 +54,15 @@ LOSSES = ("mse", "huber")
 
 @dataclass(frozen=True)
 class DQNConfig:
-    """Everything that defines one training run. Defaults are the paper's plain DQN (cl1)."""
+    """Everything that defines one training run. Defaults are the paper's plain DQN (cl1).
+
+    A field that only one memory or ε rule reads (:data:`READ_ONLY_BY`: the cluster
+    memory's ``n_clusters``, ``weighting``, ``distance_on``, ``distance_scaling``; the quantile
+    memory's ``quantile_binning``; prioritized replay's ``per_*``; the ε schedules' own
+    parameters) must keep its default under any other: ``DQNConfig(memory="quantile",
+    n_clusters=4)`` raises a ``ValueError`` instead of training a quantile memory that ignores
+    the 4.
+    """
 
     name: str = "cl1"
     """A label for plots and result files."""
@@ -236,11 +244,6 @@ class DQNConfig:
         _check_choice("distance_scaling", self.distance_scaling, DISTANCE_SCALINGS)
         if self.max_grad_norm is not None:
             _check_float("max_grad_norm", self.max_grad_norm, 0.0, math.inf, low_open=True)
-        if self.distance_scaling != "none" and self.memory != "cluster":
-            raise ValueError(
-                f"distance_scaling={self.distance_scaling!r} needs memory='cluster', "
-                f"got memory={self.memory!r}"
-            )
         _check_int("per_beta_steps", self.per_beta_steps, 0)
         _check_float("per_alpha", self.per_alpha, 0.0, math.inf)
         _check_float("per_beta", self.per_beta, 0.0, 1.0)
@@ -253,15 +256,7 @@ class DQNConfig:
         _check_choice("epsilon_mode", self.epsilon_mode, EPSILON_MODES)
         _check_choice("epsilon_rule", self.epsilon_rule, EPSILON_RULES)
         _check_choice("init", self.init, INITS)
-        if self.memory == "uniform" and self.n_clusters != 1:
-            raise ValueError(
-                f"n_clusters must be 1 unless memory='cluster', got {self.n_clusters} with "
-                f"memory={self.memory!r}"
-            )
-        if self.weighting != "uniform" and self.memory != "cluster":
-            raise ValueError(
-                f"weighting={self.weighting!r} needs memory='cluster', got memory={self.memory!r}"
-            )
+        _check_read_only_where_it_matters(self)
         if self.double_dqn and self.target_update == 0:
             raise ValueError("double_dqn=True needs a target network: set target_update >= 1")
         if self.learning_starts < self.batch_size and self.memory != "cluster":
@@ -288,7 +283,7 @@ class DQNConfig:
                 f"epsilon_min must be <= epsilon_start ({self.epsilon_start}), "
                 f"got {self.epsilon_min}"
             )
-        if self.epsilon_max < self.epsilon_min:
+        if self.exploration == "modified" and self.epsilon_max < self.epsilon_min:
             raise ValueError(
                 f"epsilon_max must be >= epsilon_min ({self.epsilon_min}), got {self.epsilon_max}"
             )
@@ -307,6 +302,47 @@ class DQNConfig:
             if getattr(self, f.name) != getattr(default, f.name)
         ]
         return "\n".join(lines) or "the paper's plain DQN (cl1) defaults"
+
+
+READ_ONLY_BY: dict[str, tuple[str, tuple[str, ...]]] = {
+    "n_clusters": ("memory", ("cluster",)),
+    "weighting": ("memory", ("cluster",)),
+    "distance_on": ("memory", ("cluster",)),
+    "distance_scaling": ("memory", ("cluster",)),
+    "quantile_binning": ("memory", ("quantile",)),
+    "per_alpha": ("memory", ("prioritized",)),
+    "per_beta": ("memory", ("prioritized",)),
+    "epsilon_decay": ("exploration", ("epsilon", "modified")),
+    "epsilon_decay_steps": ("exploration", ("linear",)),
+    "epsilon_max": ("exploration", ("modified",)),
+    "epsilon_increment": ("exploration", ("modified",)),
+    "epsilon_mode": ("exploration", ("modified",)),
+    "epsilon_rule": ("exploration", ("modified",)),
+}
+"""The fields only some memories or ε rules read: ``field: (the field that chooses, the
+choices that read it)``. Set (away from its default) for any other choice, such a field would
+be silently ignored, so :class:`DQNConfig` rejects it.
+
+One field of that kind is left out on purpose: ``per_beta_steps``. :func:`zoo_config` sets it
+to a task's learning-step budget for every memory (so that swapping the memory for
+``"prioritized"`` keeps β's rise over the whole run), lesson 10's result files store it so for
+all eight memories, and ``dataclasses.replace(zoo_config(...), max_steps=...)`` (quick mode,
+the short runs of lesson 10) keeps it; other memories ignore it."""
+
+
+def _check_read_only_where_it_matters(config: DQNConfig) -> None:
+    """Reject a field of :data:`READ_ONLY_BY` set away from its default where it is not read."""
+    defaults = {f.name: f.default for f in fields(config)}
+    for name, (chooser, readers) in READ_ONLY_BY.items():
+        value, default, chosen = getattr(config, name), defaults[name], getattr(config, chooser)
+        if chosen in readers or value == default:
+            continue
+        readers_text = " or ".join(repr(r) for r in readers)
+        raise ValueError(
+            f"{name} must be {default!r} (its default) unless {chooser} is {readers_text} "
+            f"(which {'reads' if len(readers) == 1 else 'read'} it); got {name}={value!r} with "
+            f"{chooser}={chosen!r}"
+        )
 
 
 def _check_int(name: str, value, low: int, high: int | None = None) -> None:

@@ -121,6 +121,11 @@ def test_every_field_is_documented():
         ({"learning_starts": 10}, "learning_starts"),
         ({"learning_starts": 5000}, "learning_starts"),
         ({"distance_on": "action", "memory": "cluster"}, "distance_on"),
+        # a field only another memory reads (issue 26: these were accepted and ignored)
+        ({"memory": "quantile", "n_clusters": 4}, "n_clusters"),
+        ({"memory": "prioritized", "n_clusters": 4}, "n_clusters"),
+        ({"distance_on": "state"}, "distance_on"),
+        ({"quantile_binning": "width"}, "quantile_binning"),
     ],
 )
 def test_bad_config_raises_naming_the_field(changes, name):
@@ -233,3 +238,107 @@ def test_slow_per_follow_up_changes_only_the_learning_rate():
 def test_new_fields_reject_bad_values_by_name(changes, parameter):
     with pytest.raises(ValueError, match=parameter):
         DQNConfig(**changes)
+
+
+# -- a field only one memory or ε rule reads is rejected everywhere else -------------------------
+
+from dqn_lessons.config import EXPLORATIONS, MEMORIES, READ_ONLY_BY  # noqa: E402
+
+SET_AWAY_FROM_DEFAULT = {
+    "n_clusters": 4,
+    "weighting": "normalised",
+    "distance_on": "state",
+    "distance_scaling": "standardised",
+    "quantile_binning": "width",
+    "per_alpha": 0.7,
+    "per_beta": 0.5,
+    "epsilon_decay": 0.01,
+    "epsilon_decay_steps": 500,
+    "epsilon_max": 0.2,
+    "epsilon_increment": 0.01,
+    "epsilon_mode": "geometric",
+    "epsilon_rule": "code",
+}
+CHOICES = {"memory": MEMORIES, "exploration": EXPLORATIONS}
+
+
+def test_the_table_of_fields_read_by_one_choice_is_complete():
+    assert set(READ_ONLY_BY) == set(SET_AWAY_FROM_DEFAULT)
+    for name, value in SET_AWAY_FROM_DEFAULT.items():
+        assert value != getattr(DQNConfig(), name), name
+
+
+@pytest.mark.parametrize(
+    "name, chosen",
+    [
+        (name, chosen)
+        for name, (chooser, readers) in READ_ONLY_BY.items()
+        for chosen in CHOICES[chooser]
+        if chosen not in readers
+    ],
+)
+def test_a_field_set_where_it_is_not_read_is_rejected_naming_it_and_its_allowed_value(name, chosen):
+    chooser, readers = READ_ONLY_BY[name]
+    default = getattr(DQNConfig(), name)
+    with pytest.raises(ValueError) as error:
+        DQNConfig(**{chooser: chosen, name: SET_AWAY_FROM_DEFAULT[name]})
+    message = str(error.value)
+    assert message.startswith(f"{name} must be {default!r} (its default) unless {chooser} is ")
+    assert all(repr(reader) in message for reader in readers)
+    assert f"{chooser}={chosen!r}" in message
+    DQNConfig(**{chooser: chosen})  # the same choice with the field left alone is fine
+
+
+@pytest.mark.parametrize(
+    "name, chosen",
+    [(name, chosen) for name, (_, readers) in READ_ONLY_BY.items() for chosen in readers],
+)
+def test_a_field_set_where_it_is_read_is_accepted(name, chosen):
+    chooser, _ = READ_ONLY_BY[name]
+    DQNConfig(**{chooser: chosen, name: SET_AWAY_FROM_DEFAULT[name]})
+
+
+def test_per_beta_steps_is_accepted_on_every_memory():
+    # the one exception (see READ_ONLY_BY): zoo_config gives every memory the task's budget,
+    # and quick mode / lesson 10's short runs shorten max_steps without touching it
+    for memory in MEMORIES:
+        DQNConfig(memory=memory, per_beta_steps=60_000, n_clusters=1)
+    dataclasses.replace(BEYOND_CARTPOLE_CONFIGS["mountaincar_uniform"], max_steps=1000)
+
+
+def test_epsilon_max_below_epsilon_min_matters_only_where_epsilon_max_is_read():
+    DQNConfig(exploration="linear", epsilon_start=1.0, epsilon_min=0.2)  # epsilon_max unread
+    with pytest.raises(ValueError, match="epsilon_max"):
+        DQNConfig(exploration="modified", epsilon_min=0.2)
+
+
+def test_every_config_the_package_defines_is_accepted():
+    from dqn_lessons import config as module
+
+    suites = (
+        module.PAPER_CONFIGS,
+        module.PAPER_TEXT_CONFIGS,
+        module.PAPER_CODE_CONFIGS,
+        module.BEYOND_CONFIGS,
+        module.BEYOND_CARTPOLE_CONFIGS,
+        module.SLOW_PER_CONFIGS,
+    )
+    names = [name for suite in suites for name in suite]
+    assert "quant_width" in names and len(names) == len(set(names))
+    for suite in suites:
+        for config in suite.values():
+            # rebuilding from its fields runs every check again
+            assert DQNConfig(**dataclasses.asdict(config) | {"hidden_sizes": config.hidden_sizes})
+
+
+def test_every_config_stored_in_results_is_accepted():
+    from pathlib import Path
+
+    from dqn_lessons.experiments import load_results
+
+    root = Path(__file__).resolve().parent.parent / "results"
+    files = sorted(root.rglob("seed-*.json"))
+    assert len(files) >= 400  # the paper's, lesson 9's, lesson 10's grids and the follow-ups
+    results = load_results(root)
+    assert results.errors == {}
+    assert sum(len(runs) for runs in results.values()) == len(files)
