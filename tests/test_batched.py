@@ -1,3 +1,4 @@
+import os
 from dataclasses import replace
 
 import numpy as np
@@ -7,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dqn_lessons.agent import DQNAgent
-from dqn_lessons.batched import BatchedQNetwork, _BatchedLearner, train_many
+from dqn_lessons.batched import _MALLOC_TRIM, BatchedQNetwork, _BatchedLearner, train_many
 from dqn_lessons.config import BEYOND_CONFIGS, PAPER_CONFIGS, PAPER_TEXT_CONFIGS, DQNConfig
 from dqn_lessons.memory import Batch
 
@@ -352,10 +353,48 @@ def test_train_many_trims_the_heap_every_trim_every_steps(monkeypatch):
         np.testing.assert_array_equal(a.losses, b.losses)
 
 
-def test_release_free_memory_reports_whether_it_released():
-    from dqn_lessons.batched import _MALLOC_TRIM, release_free_memory
+@pytest.mark.skipif(
+    _MALLOC_TRIM is None or not os.path.exists("/proc/self/statm"),
+    reason="needs glibc's malloc_trim and Linux's /proc/self/statm",
+)
+def test_release_free_memory_gives_freed_heap_pages_back_to_the_system():
+    """16 MB freed inside the heap (a live block above it stops glibc's own trim at the top)
+    stay in the process until release_free_memory hands them back."""
+    import ctypes
 
-    released = release_free_memory()
-    assert isinstance(released, bool)
-    if _MALLOC_TRIM is None:
-        assert released is False
+    from dqn_lessons.batched import release_free_memory
+
+    libc = ctypes.CDLL(None)
+    libc.malloc.restype, libc.malloc.argtypes = ctypes.c_void_p, [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    page = os.sysconf("SC_PAGE_SIZE")
+
+    def resident() -> int:
+        with open("/proc/self/statm") as statm:
+            return int(statm.read().split()[1]) * page
+
+    size = 64 * 1024  # below glibc's mmap threshold: these live in the heap
+    blocks = [libc.malloc(size) for _ in range(256)]
+    for block in blocks:
+        ctypes.memset(block, 1, size)  # touch every page, so that it is resident
+    above = libc.malloc(size)
+    try:
+        for block in blocks:
+            libc.free(block)
+        before = resident()
+        assert release_free_memory() is True
+        assert before - resident() >= 8 * 2**20
+    finally:
+        libc.free(above)
+
+
+def test_release_free_memory_calls_malloc_trim_0_and_says_what_it_returned(monkeypatch):
+    import dqn_lessons.batched as batched
+
+    calls = []
+    for returned, expected in ((1, True), (0, False)):
+        monkeypatch.setattr(batched, "_MALLOC_TRIM", lambda pad, r=returned: calls.append(pad) or r)
+        assert batched.release_free_memory() is expected
+    assert calls == [0, 0]
+    monkeypatch.setattr(batched, "_MALLOC_TRIM", None)  # no malloc_trim in the C library
+    assert batched.release_free_memory() is False
