@@ -124,20 +124,69 @@ def td_step_along_target(Q, s, a, r, s_next, terminated, truncated, alpha, gamma
     return Q
 
 
-@pytest.mark.parametrize(
-    "wrong, case, hint",
-    [
-        (td_stops_on_truncation, "time-limit truncation", "Only `terminated`"),
-        (td_forgets_terminated, "terminal step", "(1 − terminated)"),
-        (td_max_over_current_state, "ordinary step", "NEXT state"),
-        (td_in_place, "input table is unchanged", "work on a copy"),
-        (td_step_along_target, "ordinary step", "TD error"),
-    ],
-)
+def td_replaces_by_target(Q, s, a, r, s_next, terminated, truncated, alpha, gamma):
+    Q = Q.copy()
+    Q[s, a] = r + gamma * (1.0 - terminated) * np.max(Q[s_next])
+    return Q
+
+
+def td_mean_of_next_row(Q, s, a, r, s_next, terminated, truncated, alpha, gamma):
+    Q = Q.copy()
+    Q[s, a] += alpha * (r + gamma * (1.0 - terminated) * np.mean(Q[s_next]) - Q[s, a])
+    return Q
+
+
+def td_discounts_the_reward(Q, s, a, r, s_next, terminated, truncated, alpha, gamma):
+    Q = Q.copy()
+    Q[s, a] += alpha * (gamma * (r + (1.0 - terminated) * np.max(Q[s_next])) - Q[s, a])
+    return Q
+
+
+def td_fixed_gamma(Q, s, a, r, s_next, terminated, truncated, alpha, gamma):
+    return td_update(Q, s, a, r, s_next, terminated, truncated, alpha, 0.9)
+
+
+TD_MISTAKES = [
+    (td_stops_on_truncation, "time-limit truncation", "Only `terminated`"),
+    (td_forgets_terminated, "terminal step", "its target is the reward alone"),
+    (td_max_over_current_state, "ordinary step", "NEXT state"),
+    (td_in_place, "input table is unchanged", "work on a copy"),
+    (td_step_along_target, "ordinary step", "TD error"),
+    (td_replaces_by_target, "ordinary step", "α is the step size"),
+    (td_mean_of_next_row, "ordinary step", "not from the mean"),
+    (td_discounts_the_reward, "terminal step", "the reward r of this step is not discounted"),
+    (td_fixed_gamma, "γ = 0.5", "the `gamma` argument"),
+]
+
+
+@pytest.mark.parametrize("wrong, case, hint", TD_MISTAKES)
 def test_td_update_rejects(wrong, case, hint):
     with pytest.raises(CheckFailed, match="02.1") as info:
         lesson02.check_td_update(wrong)
-    assert case in str(info.value) and hint in str(info.value)
+    assert case in str(info.value) and hint in str(info.value), str(info.value)
+
+
+def test_td_update_names_the_first_differing_entry_not_the_whole_table():
+    with pytest.raises(CheckFailed) as info:
+        lesson02.check_td_update(td_max_over_current_state)
+    message = str(info.value)
+    assert "first differing entry [s=0, a=0]: expected" in message, message
+    assert "1 of 12 entries differ" in message, message
+    assert "[[" not in message, message
+
+
+def test_an_error_in_the_learners_code_names_the_learners_line():
+    @exercise("02.1", "the TD update")
+    def td_with_a_dict(Q, s, a, r, s_next, terminated, truncated, alpha, gamma):
+        values = {state: Q[state] for state in range(1)}
+        target = r + gamma * (1.0 - terminated) * np.max(values[s_next])
+        return target
+
+    with pytest.raises(CheckFailed) as info:
+        lesson02.check_td_update(td_with_a_dict)
+    message = str(info.value)
+    assert "raised KeyError: 1" in message, message
+    assert "of `td_with_a_dict`: target = r + gamma * (1.0 - terminated)" in message, message
 
 
 # --- 02.2 typical wrong answers -----------------------------------------------------------------
@@ -174,20 +223,25 @@ def returns_array(q_values, epsilon, rng):
     return np.flatnonzero(q_values == q_values.max())
 
 
-@pytest.mark.parametrize(
-    "wrong, case, hint",
-    [
-        (greedy_argmax, "three-way tie", "np.argmax"),
-        (explore_non_greedy_only, "ε = 1", "ALL actions"),
-        (inverted_epsilon, "ε = 0, no tie", "with probability ε"),
-        (global_rng, "same seed", "rng argument"),
-        (returns_array, "ε = 0, no tie", "integer action"),
-    ],
-)
+def ignores_epsilon(q_values, epsilon, rng):
+    return epsilon_greedy(q_values, 0.0, rng)
+
+
+GREEDY_MISTAKES = [
+    (greedy_argmax, "three-way tie", "np.argmax"),
+    (explore_non_greedy_only, "ε = 1", "ALL actions"),
+    (inverted_epsilon, "ε = 0, no tie", "with ε = 0 the action is always a greedy one"),
+    (global_rng, "same seed", "rng argument"),
+    (returns_array, "ε = 0, no tie", "integer action"),
+    (ignores_epsilon, "ε = 1", "taken from the `epsilon` argument"),
+]
+
+
+@pytest.mark.parametrize("wrong, case, hint", GREEDY_MISTAKES)
 def test_epsilon_greedy_rejects(wrong, case, hint):
     with pytest.raises(CheckFailed, match="02.2") as info:
         lesson02.check_epsilon_greedy(wrong)
-    assert case in str(info.value) and hint in str(info.value)
+    assert case in str(info.value) and hint in str(info.value), str(info.value)
 
 
 def test_epsilon_greedy_rejects_non_greedy_exploration_at_small_epsilon():
@@ -212,19 +266,25 @@ def loop(
     keep_state=False,
     reset=True,
     td=td_update,
+    move_before_update=False,
+    fixed_epsilon=None,
+    last_reward_only=False,
 ):
     def q_learning_episode(env, Q, alpha, gamma, epsilon, rng):
         state, _ = env.reset() if reset else (0, {})
         episode_return = 0.0
         while True:
+            eps = epsilon if fixed_epsilon is None else fixed_epsilon
             if argmax:
-                action = greedy_argmax(Q[state], epsilon, rng)
+                action = greedy_argmax(Q[state], eps, rng)
             else:
-                action = epsilon_greedy(Q[state], epsilon, rng)
+                action = epsilon_greedy(Q[state], eps, rng)
             next_state, reward, terminated, truncated, _ = env.step(action)
             end = terminated or truncated if done_on_truncation else terminated
+            if move_before_update:
+                state = next_state
             Q = td(Q, state, action, reward, next_state, end, truncated, alpha, gamma)
-            episode_return += reward
+            episode_return = reward if last_reward_only else episode_return + reward
             if not keep_state:
                 state = next_state
             if terminated or (truncated and not stop_on_terminated_only):
@@ -233,22 +293,33 @@ def loop(
     return q_learning_episode
 
 
+LOOP_MISTAKES = [
+    (loop(done_on_truncation=True), "time limit", "Only `terminated`"),
+    (loop(stop_on_terminated_only=True), "time limit", "called after the episode had ended"),
+    (loop(argmax=True), "ties", "np.argmax"),
+    (loop(keep_state=True), "greedy walk", "continue from the state the env reached"),
+    (loop(td=td_forgets_terminated), "greedy walk", "its target is the reward alone"),
+    (loop(td=td_max_over_current_state), "greedy walk", "NEXT state"),
+    (loop(reset=False), "greedy walk", "reset at the start"),
+    (loop(move_before_update=True), "greedy walk", "the state the step STARTED in"),
+    (loop(fixed_epsilon=0.1), "greedy walk", "pass the `epsilon` argument on"),
+    (loop(last_reward_only=True), "slippery", "not only the last one"),
+]
+
+
 @pytest.mark.parametrize(
-    "wrong, case, hint",
-    [
-        (loop(done_on_truncation=True), "time limit", "Only `terminated`"),
-        (loop(stop_on_terminated_only=True), "time limit", "called after the episode had ended"),
-        (loop(argmax=True), "ties", "np.argmax"),
-        (loop(keep_state=True), "greedy walk", "state = next_state"),
-        (loop(td=td_forgets_terminated), "greedy walk", "(1 − terminated)"),
-        (loop(td=td_max_over_current_state), "greedy walk", "td_update"),
-        (loop(reset=False), "greedy walk", "reset"),
-    ],
+    "catalogue", [TD_MISTAKES, GREEDY_MISTAKES, LOOP_MISTAKES], ids=["02.1", "02.2", "02.3"]
 )
+def test_each_catalogued_mistake_has_its_own_hint(catalogue):
+    hints = [hint for _, _, hint in catalogue]
+    assert len(catalogue) >= 5 and len(set(hints)) == len(hints)
+
+
+@pytest.mark.parametrize("wrong, case, hint", LOOP_MISTAKES)
 def test_q_learning_episode_rejects(wrong, case, hint):
     with pytest.raises(CheckFailed, match="02.3") as info:
         lesson02.check_q_learning_episode(wrong)
-    assert case in str(info.value) and hint in str(info.value)
+    assert case in str(info.value) and hint in str(info.value), str(info.value)
 
 
 def test_q_learning_episode_rejects_a_wrong_return_value():

@@ -46,15 +46,27 @@ _TRUNCATION_HINT = (
     "goal) stops it: a truncated step still adds γ·max_a Q(s′, a), the state it reached has a value."
 )
 _TERMINAL_HINT = (
-    "a terminated step has nothing after it: the target is r alone — did you forget the factor "
-    "(1 − terminated)?"
+    "a terminated step has nothing after it: its target is the reward alone, the values of "
+    "the state it ended in do not count"
 )
 _NEXT_STATE_HINT = (
     "the target uses max over Q(s′, ·) — the row of the NEXT state s_next, not Q(s, ·)."
 )
 _ARGMAX_HINT = (
-    "np.argmax breaks ties towards the lowest index (action 0 every time on an all-zero row): "
-    "choose uniformly among np.flatnonzero(q_values == q_values.max())."
+    "on a tie every tied greedy action must be equally likely; np.argmax (like list.index or "
+    "max) always returns the same one, the lowest index (action 0 on an all-zero row)."
+)
+_GAMMA_HINT = "use the `gamma` argument as the discount, not a fixed number."
+_ALPHA_HINT = (
+    "α is the step size: Q[s, a] moves only the fraction α of the way from its old value "
+    "towards the target, it is not replaced by the target."
+)
+_MEAN_HINT = (
+    "the target bootstraps from the best action of the next state (its largest value), not "
+    "from the mean of the next state's row."
+)
+_DISCOUNTED_REWARD_HINT = (
+    "γ discounts only what comes after this step: the reward r of this step is not discounted."
 )
 
 
@@ -72,11 +84,14 @@ def _same(got, expected) -> bool:
 def check_td_update(td_update_fn: Callable) -> None:
     """Check exercise 02.1, the TD update of one table entry.
 
-    Cases (α = 0.1 or 0.5, γ = 0.9, on a 4×3 table whose rows have different maxima): an
-    ordinary step, a terminal step into a state with large values (target r only), a
-    time-limit truncation (still bootstraps), negative values, a self-loop ``s == s_next``,
-    α = 1, and that the input table is left unchanged. Expected tables come from
-    ``dqn_lessons.tabular.td_update``.
+    Cases (α = 0.1, 0.5 or 1, γ = 0.9 or 0.5, on a 4×3 table whose rows have different
+    maxima): an ordinary step, a terminal step with reward 1 into a state with large values
+    (target r only), a time-limit truncation (still bootstraps), negative values, a self-loop
+    ``s == s_next``, α = 1, ``terminated`` as ``numpy.bool_``, γ = 0.5, and that the input
+    table is left unchanged. Expected tables come from ``dqn_lessons.tabular.td_update``; a
+    wrong table is reported by its first differing entry, with the hint of the typical mistake
+    it matches (truncation as terminal, terminal ignored, the current row's max, the mean of the
+    next row, α ignored, α times the target, a discounted reward, a fixed γ).
 
     Args:
         td_update_fn: the learner's ``td_update(Q, s, a, r, s_next, terminated, truncated,
@@ -132,9 +147,10 @@ def check_td_update(td_update_fn: Callable) -> None:
             False,
             0.5,
         ),
+        ("γ = 0.5 (not 0.9): s=1, a=0, r=0.5, s′=2", 1, 0, 0.5, 2, False, False, 0.5),
     ]
-    gamma = 0.9
     for label, s, a, r, s_next, terminated, truncated, alpha in cases:
+        gamma = 0.5 if label.startswith("γ = 0.5") else 0.9
         given = Q0.copy()
         got = call(
             check, label, td_update_fn, given, s, a, r, s_next, terminated, truncated, alpha, gamma
@@ -159,11 +175,23 @@ def check_td_update(td_update_fn: Callable) -> None:
                 "the step is α times the TD error (target − Q[s, a]), not α times the target.",
             )
         )
+        continuing = 1.0 - float(terminated)
+        replaced = Q0.copy()
+        replaced[s, a] = r + gamma * continuing * Q0[s_next].max()
+        wrong.append((replaced, _ALPHA_HINT))
+        mean_next = Q0.copy()
+        mean_next[s, a] += alpha * (r + gamma * continuing * Q0[s_next].mean() - Q0[s, a])
+        wrong.append((mean_next, _MEAN_HINT))
+        discounted = Q0.copy()
+        discounted[s, a] += alpha * (gamma * (r + continuing * Q0[s_next].max()) - Q0[s, a])
+        wrong.append((discounted, _DISCOUNTED_REWARD_HINT))
+        wrong.append((td_update(Q0, s, a, r, s_next, bool(terminated), alpha, 0.9), _GAMMA_HINT))
         hint = next(
             (h for value, h in wrong if _same(got, value) and not _same(value, expected)),
-            "Q[s, a] += α (r + γ (1 − terminated) max Q[s_next] − Q[s, a]), on a copy.",
+            "move Q[s, a] a step α towards the target: the reward plus the discounted best "
+            "value of the next state (nothing after a terminated step); change a copy only.",
         )
-        check.case(label, got, expected, hint=hint)
+        check.case(label, got, expected, hint=hint, names=("s", "a"))
         check.ok(
             f"{label}: the input table is unchanged",
             np.array_equal(given, Q0),
@@ -226,21 +254,26 @@ def check_epsilon_greedy(epsilon_greedy: Callable) -> None:
         got = _frequencies(check, label, epsilon_greedy, q_values, epsilon, 100 + k, 3000)
         expected = epsilon_greedy_probabilities(q_values, epsilon)
         greedy = q_values == q_values.max()
-        if got[0] > 0.9 and expected[0] < 0.5:
+        share = got[greedy].sum()  # how often a greedy action came back
+        if epsilon == 0 and got.max() > 0.9 and expected.max() < 0.5:
             hint = _ARGMAX_HINT
-        elif epsilon == 1.0 and got[greedy].sum() < 0.1:
+        elif epsilon == 0 and share < 0.9:
             hint = (
-                "explore over ALL actions (rng.integers(len(q_values))), the greedy one included."
+                "explore with probability ε (a uniform draw below ε), act greedily otherwise; "
+                "with ε = 0 the action is always a greedy one."
             )
-        elif epsilon > 0 and abs(got[greedy].sum() - (1 - epsilon)) < tol < abs(
-            got[greedy].sum() - expected[greedy].sum()
-        ):
+        elif epsilon > 0 and share > 1 - epsilon / 4:
+            hint = (
+                "ε is the probability of exploring, taken from the `epsilon` argument: with "
+                "ε = 1 every action is random, whatever the values."
+            )
+        elif epsilon == 1.0 and share < 0.1:
+            hint = "the exploring action is drawn over ALL actions, the greedy one included."
+        elif epsilon > 0 and abs(share - (1 - epsilon)) < tol < abs(share - expected[greedy].sum()):
             hint = (
                 "the random action is uniform over ALL actions (the greedy one included), "
                 "so the greedy action gets 1 − ε + ε/A."
             )
-        elif epsilon > 0 and got[greedy].sum() < 0.5:
-            hint = "explore when rng.random() < ε (probability ε), act greedily otherwise."
         else:
             hint = (
                 "with probability ε a uniform action over all actions, otherwise uniform "
@@ -281,14 +314,19 @@ def check_epsilon_greedy(epsilon_greedy: Callable) -> None:
 class _Watch(gym.Wrapper):
     """Records the actions sent to the env and refuses a step after the episode has ended."""
 
-    def __init__(self, env: gym.Env):
+    def __init__(self, env: gym.Env, step_reward: float = 0.0):
         super().__init__(env)
+        self.step_reward = step_reward  # added to every reward: a lake with a cost per step
         self.actions: list[int] = []
+        self.transitions: list[tuple] = []  # (s, a, r, s2, terminated, truncated)
+        self.state = None
         self.ended = True
 
     def reset(self, **kwargs):
         self.ended = False
-        return self.env.reset(**kwargs)
+        result = self.env.reset(**kwargs)
+        self.state = int(result[0])
+        return result
 
     def step(self, action):
         if self.ended:
@@ -299,14 +337,20 @@ class _Watch(gym.Wrapper):
             )
         self.actions.append(int(action))
         result = self.env.step(action)
+        if self.step_reward:
+            result = (result[0], float(result[1]) + self.step_reward, *result[2:])
+        s2, r, terminated, truncated = int(result[0]), float(result[1]), result[2], result[3]
+        self.transitions.append((self.state, int(action), r, s2, bool(terminated), bool(truncated)))
+        self.state = s2
         self.ended = bool(result[2] or result[3])
         return result
 
 
-def _lake(max_steps: int, desc=None) -> _Watch:
+def _lake(max_steps: int, desc=None, slippery: bool = False, step_reward: float = 0.0) -> _Watch:
     kwargs = {"desc": desc} if desc is not None else {}
     return _Watch(
-        gym.make("FrozenLake-v1", is_slippery=False, max_episode_steps=max_steps, **kwargs)
+        gym.make("FrozenLake-v1", is_slippery=slippery, max_episode_steps=max_steps, **kwargs),
+        step_reward,
     )
 
 
@@ -340,9 +384,12 @@ def check_q_learning_episode(q_learning_episode: Callable) -> None:
 
     See the module docstring for the design. Cases: a greedy walk to the goal (ε = 0, no ties:
     exact table, return 1, the terminal step does not bootstrap), a walk into FrozenLake's time
-    limit (4 steps; the truncated step bootstraps), an all-zero table with ε = 0 on a lake
-    without holes or goal (ties: all four actions about equally often), ε = 1 and ε = 0.2 with
-    a table preferring "right", and learning the non-slippery lake within 1000 episodes.
+    limit (4 steps; the truncated step bootstraps), the slippery (stochastic) lake with a cost
+    of -0.05 per step and ε = 0.3 (the table must be the package's update replayed over the
+    transitions the env really produced, the return their sum), an all-zero table with ε = 0 on
+    a lake without holes or goal (ties: all four actions about equally often), ε = 1 and
+    ε = 0.2 with a table preferring "right", and learning the non-slippery lake within 1000
+    episodes.
 
     Args:
         q_learning_episode: the learner's ``q_learning_episode(env, Q, alpha, gamma, epsilon,
@@ -366,9 +413,10 @@ def check_q_learning_episode(q_learning_episode: Callable) -> None:
     actions = [a for _, a, _ in path]
     if env.actions != actions:
         hint = (
-            "after each step continue from the state you reached (state = next_state)."
-            if env.actions[:1] == actions[:1]
-            else "with ε = 0 the action is the greedy one of the current state's row Q[state]."
+            "after each step continue from the state the env reached, not the one you started in."
+            if len(env.actions) > 1 and set(env.actions) == {actions[0]}
+            else "with ε = 0 every action is the greedy one of the current state's row: pass "
+            "the `epsilon` argument on."
         )
         check.fail(
             label,
@@ -378,18 +426,25 @@ def check_q_learning_episode(q_learning_episode: Callable) -> None:
         )
     steps = [(s, a, 1.0 if s2 == 15 else 0.0, s2, s2 == 15, False) for s, a, s2 in path]
     expected = _replay(Q0, steps, alpha, gamma)
-    wrong_terminal = Q0.copy()
-    for s, a, r, s2, _, _ in steps:
-        wrong_terminal = td_update(wrong_terminal, s, a, r, s2, False, alpha, gamma)
-    check.case(
-        f"{label}: the table",
-        Q,
-        expected,
-        hint=_TERMINAL_HINT
-        if _same(Q, wrong_terminal)
-        else "update with td_update(Q, state, action, reward, next_state, terminated, "
-        "truncated, alpha, gamma) after every step and keep the returned table.",
+    hint = (
+        "after every step update the table with your TD update for the transition just "
+        "taken, and go on with the table it returns."
     )
+    for update, wrong_hint in [
+        (lambda Q, s, a, r, s2, t: td_update(Q, s, a, r, s2, False, alpha, gamma), _TERMINAL_HINT),
+        (lambda Q, s, a, r, s2, t: td_update(Q, s, a, r, s, t, alpha, gamma), _NEXT_STATE_HINT),
+        (
+            lambda Q, s, a, r, s2, t: td_update(Q, s2, a, r, s2, t, alpha, gamma),
+            "update the entry of the state the step STARTED in: move on to the next state "
+            "only after the update.",
+        ),
+    ]:
+        wrong = Q0.copy()
+        for s, a, r, s2, t, _ in steps:
+            wrong = update(wrong, s, a, r, s2, t)
+        if _same(Q, wrong):
+            hint = wrong_hint
+    check.case(f"{label}: the table", Q, expected, names=("s", "a"), hint=hint)
     check.case(
         f"{label}: the episode return",
         episode_return,
@@ -410,6 +465,7 @@ def check_q_learning_episode(q_learning_episode: Callable) -> None:
         label,
         Q,
         expected,
+        names=("s", "a"),
         hint=_TRUNCATION_HINT
         if _same(Q, as_terminal)
         else "the agent stays in state 0 for 4 steps; each step bootstraps from Q[0].",
@@ -420,6 +476,41 @@ def check_q_learning_episode(q_learning_episode: Callable) -> None:
         len(env.actions) == 4,
         f"the env received {len(env.actions)} actions, expected 4",
         hint="stop when `terminated or truncated`.",
+    )
+
+    # 2b. A stochastic lake: the slippery lake moves where it likes (ε = 0.3 and a random table
+    # as well). Whatever the order of the loop's draws, the table must be the package's
+    # td_update replayed over the transitions the env really produced, terminal ones included.
+    label = (
+        "the slippery (stochastic) lake with a reward of -0.05 per step, ε = 0.3, α = 0.3, "
+        "γ = 0.8: the table"
+    )
+    Q0 = np.random.default_rng(7).uniform(0.0, 0.5, (16, 4))
+    Q0[[5, 7, 11, 12, 15]] = 0.9  # holes and goal: a terminal step must not look at them
+    for seed in range(40):  # the first seeded episode that ends at the goal (reward 1)
+        env = _lake(100, slippery=True, step_reward=-0.05)
+        env.reset(seed=seed)
+        Q, episode_return = _run(check, label, q_learning_episode, env, Q0, 0.3, 0.8, 0.3, seed)
+        if env.transitions and env.transitions[-1][2] > 0 and len(env.transitions) > 3:
+            break
+    expected = _replay(Q0, env.transitions, 0.3, 0.8)
+    moved = [(s, a, r, s2, t, u) for (s, a, r, s2, t, u) in env.transitions]
+    check.case(
+        label,
+        Q,
+        expected,
+        names=("s", "a"),
+        hint=_TERMINAL_HINT
+        if _same(Q, _replay(Q0, [(s, a, r, s2, False, u) for s, a, r, s2, _, u in moved], 0.3, 0.8))
+        else "update from the state each step really started in and the state the env "
+        "reached (on a slippery lake not the one the action aimed at), with α and γ as given.",
+    )
+    check.case(
+        f"{label.replace(': the table', '')}: the episode return",
+        episode_return,
+        sum(r for _, _, r, _, _, _ in env.transitions),
+        hint="add up the rewards the env returned at every step of the episode, not only the "
+        "last one.",
     )
 
     # 3.–5. Randomness: count the actions over a 400-step episode on a lake with no goal.
@@ -442,8 +533,8 @@ def check_q_learning_episode(q_learning_episode: Callable) -> None:
             label,
             f"expected each action in about 25% of the 400 steps, got {np.round(freq, 3).tolist()}",
             hint=_ARGMAX_HINT
-            if freq[0] > 0.9
-            else "on a tie, choose uniformly among the greedy actions (epsilon_greedy).",
+            if freq.max() > 0.9
+            else "on a tie, choose uniformly among the greedy actions (your ε-greedy of 02.2).",
         )
     check.passed.append(label)
     check.case(f"{label}: the table stays 0 (no reward anywhere)", Q, np.zeros((16, 4)))
@@ -461,7 +552,8 @@ def check_q_learning_episode(q_learning_episode: Callable) -> None:
                 label,
                 f"expected action frequencies about {expected.round(3).tolist()}, "
                 f"got {np.round(freq, 3).tolist()}",
-                hint="choose every action with epsilon_greedy(Q[state], epsilon, rng).",
+                hint="choose every action ε-greedily from the current state's row, with the "
+                "`epsilon` argument (not a fixed ε): with ε = 1 every action is random.",
             )
         check.passed.append(label)
 
