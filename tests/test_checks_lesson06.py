@@ -105,34 +105,52 @@ def _fails(check, function, *substrings):
     return message
 
 
-def test_vector_without_done_is_rejected():
-    def no_done(s, a, r, s_next, done, distance_on="transition"):
-        return np.concatenate([np.asarray(s, float), [a, r], np.asarray(s_next, float)])
-
-    _fails(lesson06.check_transition_vector, no_done, "CartPole step", "2 d + 3")
+def no_done(s, a, r, s_next, done, distance_on="transition"):
+    return np.concatenate([np.asarray(s, float), [a, r], np.asarray(s_next, float)])
 
 
-def test_vector_keeping_done_as_zero_is_rejected():
-    def done_ignored(s, a, r, s_next, done, distance_on="transition"):
-        return np.concatenate([np.asarray(s, float), [a, r], np.asarray(s_next, float), [0.0]])
-
-    _fails(lesson06.check_transition_vector, done_ignored, "terminal step", "done as 1.0")
+def done_ignored(s, a, r, s_next, done, distance_on="transition"):
+    return np.concatenate([np.asarray(s, float), [a, r], np.asarray(s_next, float), [0.0]])
 
 
-def test_vector_in_the_wrong_order_is_rejected():
-    def paper_tuple_order(s, a, r, s_next, done, distance_on="transition"):  # (s, a, s', r, done)
-        return np.concatenate([np.asarray(s, float), [a], np.asarray(s_next, float), [r, done]])
-
-    _fails(lesson06.check_transition_vector, paper_tuple_order, "CartPole step", "order")
+def paper_tuple_order(s, a, r, s_next, done, distance_on="transition"):  # (s, a, s', r, done)
+    return np.concatenate([np.asarray(s, float), [a], np.asarray(s_next, float), [r, done]])
 
 
-def test_vector_ignoring_distance_on_is_rejected():
-    def always_transition(s, a, r, s_next, done, distance_on="transition"):
-        return transition_vector(s, a, r, s_next, done)
+def reward_before_action(s, a, r, s_next, done, distance_on="transition"):
+    return np.concatenate([np.asarray(s, float), [r, a], np.asarray(s_next, float), [done]])
 
-    _fails(
-        lesson06.check_transition_vector, always_transition, "distance_on='state'", "the state only"
-    )
+
+def always_transition(s, a, r, s_next, done, distance_on="transition"):
+    return transition_vector(s, a, r, s_next, done)
+
+
+def state_by_default(s, a, r, s_next, done, distance_on="state"):
+    return transition_vector(s, a, r, s_next, done, distance_on)
+
+
+def the_state_itself(s, a, r, s_next, done, distance_on="transition"):
+    if distance_on == "state":
+        return np.asarray(s, dtype=float)  # no copy: the caller's array
+    return transition_vector(s, a, r, s_next, done, distance_on)
+
+
+VECTOR_MISTAKES = [
+    (no_done, "CartPole step", "2 d + 3 entries"),
+    (done_ignored, "terminal step", "done must be part of the vector"),
+    (paper_tuple_order, "CartPole step", "not the order of the paper's tuple"),
+    (reward_before_action, "CartPole step", "the action comes before the reward"),
+    (always_transition, "distance_on='state'", "d entries: the state only"),
+    (state_by_default, "left at its default", "the default of distance_on is 'transition'"),
+    (the_state_itself, "not the state itself", "return a copy of the state"),
+]
+
+
+@pytest.mark.parametrize(
+    "wrong, case, hint", VECTOR_MISTAKES, ids=lambda v: getattr(v, "__name__", "")
+)
+def test_transition_vector_rejects(wrong, case, hint):
+    _fails(lesson06.check_transition_vector, exercise("06.1", "the vector")(wrong), case, hint)
 
 
 def test_vector_that_raises_is_reported():
@@ -140,7 +158,11 @@ def test_vector_that_raises_is_reported():
         return np.concatenate([s, a, r, s_next, done])  # a, r, done are scalars: ValueError
 
     _fails(
-        lesson06.check_transition_vector, scalars_concatenated, "your function raised", "ValueError"
+        lesson06.check_transition_vector,
+        scalars_concatenated,
+        "your function raised",
+        "ValueError",
+        "of `scalars_concatenated`: return np.concatenate([s, a, r, s_next, done])",
     )
 
 
@@ -149,44 +171,50 @@ def test_vector_that_raises_is_reported():
 # ----------------------------------------------------------------------------------------------
 
 
-def test_ties_to_the_last_index_are_rejected():
-    def last_of_equals(x, centres):
-        best, best_distance = 0, np.inf
-        for c, centre in enumerate(centres):
-            distance = np.linalg.norm(x - centre)
-            if distance <= best_distance:
-                best, best_distance = c, distance
-        return best
-
-    _fails(lesson06.check_nearest_centre, last_of_equals, "a tie", "LOWEST index")
+def last_of_equals(x, centres):
+    best, best_distance = 0, np.inf
+    for c, centre in enumerate(centres):
+        distance = np.linalg.norm(x - centre)
+        if distance <= best_distance:
+            best, best_distance = c, distance
+    return best
 
 
-def test_manhattan_distance_is_rejected():
-    def manhattan(x, centres):
-        return int(np.argmin(np.abs(centres - x).sum(axis=1)))
-
-    _fails(lesson06.check_nearest_centre, manhattan, "Manhattan", "square the differences")
+def manhattan(x, centres):
+    return int(np.argmin(np.abs(centres - x).sum(axis=1)))
 
 
-def test_farthest_centre_is_rejected():
-    def farthest(x, centres):
-        return int(np.argmax(np.linalg.norm(centres - x, axis=1)))
-
-    _fails(lesson06.check_nearest_centre, farthest, "a tie", "expected 0, got 2")
+def farthest(x, centres):
+    return int(np.argmax(np.linalg.norm(centres - x, axis=1)))
 
 
-def test_returning_the_distance_is_rejected():
-    def distance_not_index(x, centres):
-        return float(np.linalg.norm(centres - x, axis=1).min())
-
-    _fails(lesson06.check_nearest_centre, distance_not_index, "expected an int index")
+def distance_not_index(x, centres):
+    return float(np.linalg.norm(centres - x, axis=1).min())
 
 
-def test_first_feature_only_is_rejected():
-    def first_feature(x, centres):
-        return int(np.argmin(np.abs(centres[:, 0] - x[0])))
+def first_feature(x, centres):
+    return int(np.argmin(np.abs(centres[:, 0] - x[0])))
 
-    _fails(lesson06.check_nearest_centre, first_feature, "every feature counts")
+
+def summed_over_centres(x, centres):
+    return int(np.argmin(((centres - x) ** 2).sum(axis=0)))
+
+
+NEAREST_MISTAKES = [
+    (last_of_equals, "a tie", "LOWEST index"),
+    (manhattan, "Manhattan", "square the differences"),
+    (farthest, "a tie", "FARTHEST centre"),
+    (distance_not_index, "a single centre", "not its distance"),
+    (first_feature, "every feature counts", "not only the first"),
+    (summed_over_centres, "a single centre", "one distance per centre"),
+]
+
+
+@pytest.mark.parametrize(
+    "wrong, case, hint", NEAREST_MISTAKES, ids=lambda v: getattr(v, "__name__", "")
+)
+def test_nearest_centre_rejects(wrong, case, hint):
+    _fails(lesson06.check_nearest_centre, exercise("06.2", "nearest")(wrong), case, hint)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -203,83 +231,69 @@ def test_reference_handles_every_case_quickly():
     assert time.perf_counter() - start < 2.0
 
 
-def test_evicting_the_newest_is_rejected():
-    _fails(
-        lesson06.check_cluster_stream,
-        make_cluster_stream(evict=lambda c: c.pop()),
-        "toy stream",
-        "drop the first one",
-    )
+def ties_to_the_last(x, centres):
+    distances = np.linalg.norm(centres - x, axis=1)
+    return int(np.flatnonzero(distances == distances.min())[-1])
 
 
-def test_no_eviction_is_rejected():
-    _fails(
-        lesson06.check_cluster_stream,
-        make_cluster_stream(size=lambda capacity, k: 10**9),
-        "toy stream",
-        "must drop its oldest",
-    )
+def newest_first(vectors, n_clusters, capacity):
+    return [cluster[::-1] for cluster in cluster_stream(vectors, n_clusters, capacity)]
 
 
-def test_rounded_cluster_size_is_rejected():
-    wrong = make_cluster_stream(size=lambda capacity, k: round(capacity / k))
-    _fails(
-        lesson06.check_cluster_stream,
-        wrong,
+def fixed_centres(vectors, n_clusters, capacity):
+    m = capacity // n_clusters
+    clusters = [[] for _ in range(n_clusters)]
+    first = []  # the centres never move: the first transition of each cluster
+    for i, x in enumerate(vectors):
+        if len(first) < n_clusters:
+            clusters[len(first)].append(i)
+            first.append(i)
+            continue
+        c = nearest_centre(x, vectors[first])
+        if len(clusters[c]) == m:
+            clusters[c].pop(0)
+        clusters[c].append(i)
+    return clusters
+
+
+def only_opened(vectors, n_clusters, capacity):
+    return [c for c in cluster_stream(vectors, n_clusters, capacity) if c]
+
+
+STREAM_MISTAKES = [
+    (make_cluster_stream(evict=lambda c: c.pop()), "toy stream", "not the newest"),
+    (make_cluster_stream(size=lambda capacity, k: 10**9), "toy stream", "must drop its oldest"),
+    (
+        make_cluster_stream(size=lambda capacity, k: round(capacity / k)),
         "capacity 8 and 3 clusters",
-        "capacity // n_clusters = 2",
-        "not round",
-    )
+        "not round(capacity / n_clusters)",
+    ),
+    (make_cluster_stream(nearest=ties_to_the_last), "equals the first", "lowest index"),
+    (make_cluster_stream(open_first=False), "toy stream", "not a centre at the origin"),
+    (newest_first, "the centre (first, oldest element)", "keep each list oldest first"),
+    (fixed_centres, "CartPole-like", "the centres move"),
+    (only_opened, "fewer transitions than clusters", "also for clusters still empty"),
+]
 
 
-def test_ties_to_the_last_cluster_are_rejected():
-    def last_of_equals(x, centres):
-        distances = np.linalg.norm(centres - x, axis=1)
-        return int(np.flatnonzero(distances == distances.min())[-1])
-
-    wrong = make_cluster_stream(nearest=last_of_equals)
-    _fails(lesson06.check_cluster_stream, wrong, "equals the first", "lowest index")
+@pytest.mark.parametrize("wrong, case, hint", STREAM_MISTAKES)
+def test_cluster_stream_rejects(wrong, case, hint):
+    _fails(lesson06.check_cluster_stream, exercise("06.3", "stream")(wrong), case, hint)
 
 
-def test_empty_cluster_with_a_centre_at_the_origin_is_rejected():
-    wrong = make_cluster_stream(open_first=False)
-    _fails(lesson06.check_cluster_stream, wrong, "the lesson's toy stream")
+@pytest.mark.parametrize(
+    "catalogue", [VECTOR_MISTAKES, NEAREST_MISTAKES, STREAM_MISTAKES], ids=["06.1", "06.2", "06.3"]
+)
+def test_each_catalogued_mistake_has_its_own_hint(catalogue):
+    hints = [hint for _, _, hint in catalogue]
+    assert len(catalogue) >= 5 and len(set(hints)) == len(hints)
 
 
-def test_centre_that_is_the_newest_is_rejected():
-    def newest_first(vectors, n_clusters, capacity):
-        return [cluster[::-1] for cluster in cluster_stream(vectors, n_clusters, capacity)]
-
-    _fails(lesson06.check_cluster_stream, newest_first, "the centre (first, oldest element)")
-
-
-def test_fixed_centres_are_rejected():
-    @exercise("06.3", "online clustering with eviction")
-    def fixed_centres(vectors, n_clusters, capacity):
-        m = capacity // n_clusters
-        clusters = [[] for _ in range(n_clusters)]
-        first = []  # the centres never move: the first transition of each cluster
-        for i, x in enumerate(vectors):
-            if len(first) < n_clusters:
-                clusters[len(first)].append(i)
-                first.append(i)
-                continue
-            c = nearest_centre(x, vectors[first])
-            if len(clusters[c]) == m:
-                clusters[c].pop(0)
-            clusters[c].append(i)
+def test_a_cluster_with_other_members_names_one_not_all():
+    def swapped_members(vectors, n_clusters, capacity):  # same sizes and centres, not members
+        clusters = cluster_stream(vectors, n_clusters, capacity)
+        clusters[0][-1], clusters[1][-1] = clusters[1][-1], clusters[0][-1]
         return clusters
 
-    _fails(lesson06.check_cluster_stream, fixed_centres, "CartPole-like")
-
-
-def test_missing_empty_clusters_are_rejected():
-    def only_opened(vectors, n_clusters, capacity):
-        return [c for c in cluster_stream(vectors, n_clusters, capacity) if c]
-
-    _fails(
-        lesson06.check_cluster_stream,
-        only_opened,
-        "fewer transitions than clusters",
-        "also for clusters still empty",
-    )
+    message = _fails(lesson06.check_cluster_stream, swapped_members, "other members")
+    assert "it should hold the state" in message and "members differ" in message, message

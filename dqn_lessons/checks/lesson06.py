@@ -90,8 +90,11 @@ def check_transition_vector(transition_vector) -> None:
     of ``s`` (length ``d``) for ``distance_on="state"`` -- the layout ``ClusterMemory.add``
     measures distances on.
 
-    Cases: a CartPole transition, a terminal one (``done=True`` must become 1.0), a
-    one-feature state, lists instead of arrays, and ``distance_on="state"``.
+    Cases: a CartPole transition, a terminal one with a non-zero reward (``done=True`` must
+    become 1.0), a one-feature state, lists instead of arrays, ``distance_on="state"`` (a new
+    array, not the caller's), and ``distance_on`` left at its default. A wrong vector gets the
+    hint of the typical mistake it matches (done left out or 0, the paper's tuple order, the
+    reward before the action).
 
     Raises:
         CheckFailed: naming the first case that differs, with a hint.
@@ -101,45 +104,86 @@ def check_transition_vector(transition_vector) -> None:
     s_next = np.array([0.01, -0.6, 0.04, 1.0])
     cases = [
         ("CartPole step (s, a=1, r=1.0, s', done=False)", (s, 1, 1.0, s_next, False), "transition"),
-        ("terminal step (done=True, r=0.0)", (s, 0, 0.0, s_next, True), "transition"),
+        ("terminal step (done=True, a=0, r=-1.0)", (s, 0, -1.0, s_next, True), "transition"),
         ("one-feature state, given as lists", ([2.0], 1, 1.0, [2.5], False), "transition"),
         ("distance_on='state'", (s, 1, 1.0, s_next, True), "state"),
+        ("distance_on left at its default (the whole transition)", (s, 0, 0.5, s_next, True), None),
     ]
     for label, (st, a, r, st2, done), distance_on in cases:
+        st_, st2_ = np.asarray(st, float), np.asarray(st2, float)
         if distance_on == "state":
-            expected = np.asarray(st, dtype=np.float64)
+            expected = st_.copy()
         else:
-            expected = np.concatenate(
-                [np.asarray(st, float), [a, r], np.asarray(st2, float), [float(done)]]
-            )
-        got = call(check, label, transition_vector, st, a, r, st2, done, distance_on=distance_on)
+            expected = np.concatenate([st_, [a, r], st2_, [float(done)]])
+        keywords = {} if distance_on is None else {"distance_on": distance_on}
+        given = np.array(st, dtype=float) if isinstance(st, np.ndarray) else st
+        got = call(check, label, transition_vector, given, a, r, st2, done, **keywords)
         try:
             got_array = np.asarray(got, dtype=np.float64)
         except (TypeError, ValueError):
             check.fail(
                 label,
                 f"expected a 1-D array of numbers, got {got!r}",
-                "return one flat numpy array, e.g. with np.concatenate",
+                "return one flat numpy array of floats",
             )
         if got_array.shape != expected.shape:
-            hint = f"with distance_on={distance_on!r} the vector has " + (
-                "d entries: the state only"
-                if distance_on == "state"
-                else "2 d + 3 entries: s (d), a, r, s' (d), done"
-            )
+            if distance_on is None and got_array.shape == st_.shape:
+                hint = "the default of distance_on is 'transition': the whole (s, a, r, s', done)"
+            else:
+                hint = f"with distance_on={distance_on or 'transition'!r} the vector has " + (
+                    "d entries: the state only"
+                    if distance_on == "state"
+                    else "2 d + 3 entries: s (d), a, r, s' (d), done"
+                )
             check.fail(label, f"expected shape {expected.shape}, got shape {got_array.shape}", hint)
-        check.case(
-            label,
-            got_array,
-            expected,
-            hint="the order is s, a, r, s', done, with done as 1.0 or 0.0",
+        wrong = [
+            (
+                np.concatenate([st_, [a, r], st2_, [0.0]]),
+                "done must be part of the vector as 1.0 when the step is terminal, 0.0 otherwise",
+            ),
+            (
+                np.concatenate([st_, [a], st2_, [r, float(done)]]),
+                "the layout is ClusterMemory's, not the order of the paper's tuple: the reward "
+                "comes right after the action, before the next state",
+            ),
+            (
+                np.concatenate([st_, [r, a], st2_, [float(done)]]),
+                "the action comes before the reward",
+            ),
+        ]
+        hint = next(
+            (h for value, h in wrong if _same(got_array, value) and not _same(value, expected)),
+            "the layout is s, a, r, s', done (done as 1.0 or 0.0)",
         )
+        check.case(label, got_array, expected, hint=hint)
+        if distance_on == "state" and isinstance(given, np.ndarray):
+            check.ok(
+                f"{label}: a new array, not the state itself",
+                not np.shares_memory(got_array, given),
+                "the returned vector is the very array `s` that was passed in",
+                "return a copy of the state: the caller may change `s` afterwards",
+            )
     check.done()
+
+
+def _same(got: np.ndarray, value: np.ndarray) -> bool:
+    return got.shape == value.shape and bool(np.allclose(got, value))
 
 
 # ----------------------------------------------------------------------------------------------
 # 06.2 the nearest centre
 # ----------------------------------------------------------------------------------------------
+
+
+_TIE_HINT = (
+    "equal distances go to the LOWEST index, as np.argmin (and ClusterMemory) decide: a loop "
+    "that updates on `<=` picks the last one"
+)
+_MANHATTAN_HINT = (
+    "the distance is Euclidean: square the differences (do not take their absolute values) "
+    "-- here [1, 1] is sqrt(2) = 1.41 away, [1.5, 0] is 1.5"
+)
+_FIRST_FEATURE_HINT = "sum the squared differences over all the features, not only the first"
 
 
 def _package_nearest(x: np.ndarray, centres: np.ndarray) -> int:
@@ -162,7 +206,9 @@ def check_nearest_centre(nearest_centre) -> None:
 
     Cases: seeded random vectors (k = 3 and 8), a single centre, a tie (cluster 0 must win), a
     case where the Manhattan distance and the Euclidean distance disagree, and one where the
-    nearest centre is not the one with the nearest first feature.
+    nearest centre is not the one with the nearest first feature. A wrong index gets the hint
+    of the typical mistake that gives it (the farthest centre, the last of a tie, Manhattan, the
+    first feature only, distances summed over the centres), when only one does.
 
     Raises:
         CheckFailed: naming the first case that differs, with a hint.
@@ -179,21 +225,19 @@ def check_nearest_centre(nearest_centre) -> None:
             "a tie: x = [1, 1] is sqrt(2) from both centres [0, 0] and [2, 2]",
             np.array([1.0, 1.0]),
             np.array([[0.0, 0.0], [2.0, 2.0], [5.0, 5.0]]),
-            "equal distances go to the LOWEST index, as np.argmin (and ClusterMemory) decide: "
-            "a loop that updates on `<=` picks the last one",
+            _TIE_HINT,
         ),
         (
             "Euclidean, not Manhattan: x = [0, 0], centres [1.5, 0] and [1, 1]",
             np.array([0.0, 0.0]),
             np.array([[1.5, 0.0], [1.0, 1.0]]),
-            "[1, 1] is sqrt(2) = 1.41 away, [1.5, 0] is 1.5: square the differences, do not take "
-            "their absolute values",
+            _MANHATTAN_HINT,
         ),
         (
             "every feature counts: x = [0, 0, 0], centres [0.1, 5, 0] and [1, 0, 1]",
             np.zeros(3),
             np.array([[0.1, 5.0, 0.0], [1.0, 0.0, 1.0]]),
-            "sum the squared differences over all the features, not only the first",
+            _FIRST_FEATURE_HINT,
         ),
     ]
     rng = np.random.default_rng(6_2)
@@ -205,7 +249,8 @@ def check_nearest_centre(nearest_centre) -> None:
                 f"seeded random: {k} centres in 11 dimensions",
                 x,
                 centres,
-                "the Euclidean distance is sqrt(sum((x - centre)**2)) over all entries",
+                "the Euclidean distance: the square root of the sum of the squared "
+                "differences over all entries",
             )
         )
     for label, x, centres, hint in cases:
@@ -215,11 +260,40 @@ def check_nearest_centre(nearest_centre) -> None:
             check.fail(
                 label,
                 f"expected an int index, got {got!r}",
-                "return the index of the nearest centre (e.g. int(np.argmin(distances))), "
-                "not the distance",
+                "return the index (an int) of the nearest centre, not its distance",
             )
+        if int(got) != expected:
+            hint = _nearest_hint(int(got), expected, x, centres, hint)
         check.case(label, int(got), expected, hint=hint)
     check.done()
+
+
+def _nearest_hint(got: int, expected: int, x, centres, hint: str) -> str:
+    """The hint of the typical mistake whose answer ``got`` is, else the case's ``hint``."""
+    differences = centres - x
+    euclidean = np.sqrt((differences**2).sum(axis=1))
+    ties = np.flatnonzero(np.isclose(euclidean, euclidean.min()))
+    catalogue = [
+        (int(np.argmin(np.abs(differences).sum(axis=1))), _MANHATTAN_HINT),
+        (int(np.argmin(np.abs(differences[:, 0]))), _FIRST_FEATURE_HINT),
+        (int(ties[-1]), _TIE_HINT),
+        (
+            int(np.argmin((differences**2).sum(axis=0))),
+            "one distance per centre (k in all): sum each centre's squared differences over "
+            "its features, not over the centres",
+        ),
+        (
+            int(np.argmax(euclidean)),
+            "that is the FARTHEST centre: the nearest has the smallest distance",
+        ),
+    ]
+    matching = {h for answer, h in catalogue if got == answer != expected}
+    if len(matching) > 1:  # the answer fits several mistakes: the case's own hint says which
+        return hint
+    for answer, wrong_hint in catalogue:
+        if got == answer != expected:
+            return wrong_hint
+    return hint
 
 
 # ----------------------------------------------------------------------------------------------
@@ -231,6 +305,62 @@ def _sorted_rows(rows: np.ndarray, width: int) -> np.ndarray:
     """The (n, width) rows in lexicographic order (a multiset that ignores storage order)."""
     rows = np.asarray(rows, dtype=np.float64).reshape(-1, width)
     return rows[np.lexsort(rows.T[::-1])] if len(rows) else rows
+
+
+def _simulate(vectors: np.ndarray, n_clusters: int, capacity: int, mistake: str) -> list:
+    """The clusters a typical wrong answer of 06.3 returns (``mistake`` names which)."""
+    size = {"rounded": round(capacity / n_clusters), "no eviction": len(vectors) + 1}
+    m = size.get(mistake, capacity // n_clusters)
+    clusters: list[list[int]] = [[] for _ in range(n_clusters)]
+    first: list[int] = []  # the first member each cluster ever had
+    for i, x in enumerate(vectors):
+        if mistake != "origin" and len(first) < n_clusters:
+            clusters[len(first)].append(i)
+            first.append(i)
+            continue
+        if mistake == "origin":
+            centres = [vectors[c[0]] if c else np.zeros_like(x) for c in clusters]
+        elif mistake == "fixed centres":
+            centres = [vectors[f] for f in first]
+        else:
+            centres = [vectors[c[0]] for c in clusters]
+        distances = np.sqrt(((np.asarray(centres) - x) ** 2).sum(axis=1))
+        ties = np.flatnonzero(distances == distances.min())
+        c = int(ties[-1] if mistake == "ties to the last" else ties[0])
+        if len(clusters[c]) >= m:
+            clusters[c].pop(-1 if mistake == "evict the newest" else 0)
+        clusters[c].append(i)
+    if mistake == "newest first":
+        clusters = [cluster[::-1] for cluster in clusters]
+    return clusters
+
+
+_CLUSTER_MISTAKES = {
+    "evict the newest": "a full cluster drops its OLDEST member (the first of its list), not "
+    "the newest",
+    "no eviction": "a full cluster must drop its oldest before taking the new one: no cluster "
+    "holds more than capacity // n_clusters",
+    "rounded": "size the clusters as ClusterMemory does, capacity // n_clusters (rounded down), "
+    "not round(capacity / n_clusters) as the paper's code did",
+    "ties to the last": "a tie goes to the lowest index, as np.argmin and ClusterMemory decide",
+    "origin": "an empty cluster takes the next transition whatever the distances: it has no "
+    "centre yet (not a centre at the origin), so the first n_clusters transitions open one "
+    "cluster each",
+    "fixed centres": "the centre is the oldest transition STILL in the cluster: after an "
+    "eviction the next oldest becomes the centre, so the centres move",
+    "newest first": "keep each list oldest first (its first index is the centre): append new "
+    "indices at the end",
+}
+
+
+def _diagnose(got: list, vectors: np.ndarray, n_clusters: int, capacity: int) -> str:
+    """The hint of the catalogued mistake whose clusters ``got`` equals, or ""."""
+    right = _simulate(vectors, n_clusters, capacity, "")
+    for mistake, hint in _CLUSTER_MISTAKES.items():
+        wrong = _simulate(vectors, n_clusters, capacity, mistake)
+        if got == wrong != right:
+            return hint
+    return ""
 
 
 def _compare_clusters(
@@ -271,6 +401,9 @@ def _compare(
             setting + f"expected a list of {n_clusters} lists of stream indices, got {got!r}",
             "return `clusters`: one list per cluster, oldest index first",
         )
+    diagnosed = _diagnose(clusters, _vectors(stream, distance_on), n_clusters, capacity)
+    if diagnosed:  # a catalogued mistake: its own hint, whichever comparison shows it first
+        hint = diagnosed
     if len(clusters) != n_clusters:
         check.fail(
             label,
@@ -299,7 +432,7 @@ def _compare(
             label,
             setting + f"cluster sizes: expected {expected_sizes} (ClusterMemory."
             f"cluster_sizes), got {sizes}",
-            extra + hint,
+            hint if diagnosed else extra + hint,
         )
     expected_centres = memory.centres
     for c, cluster in enumerate(clusters):
@@ -313,7 +446,9 @@ def _compare(
                 f"state {np.round(expected_centres[c].astype(float), 4).tolist()} "
                 f"(ClusterMemory.centres), got {np.round(got_centre.astype(float), 4).tolist()} "
                 f"(stream index {cluster[0]})",
-                "keep each cluster oldest first: append the new index at the end, and on "
+                hint
+                if diagnosed
+                else "keep each cluster oldest first: append the new index at the end, and on "
                 "eviction drop the first one, so the next oldest becomes the centre. " + hint,
             )
     labels = memory.labels
@@ -326,12 +461,27 @@ def _compare(
             check.fail(
                 label,
                 setting + f"cluster {c} holds different transitions than ClusterMemory (same "
-                f"size, but other members): expected states {np.round(expected_rows, 3).tolist()}, "
-                f"got {np.round(got_rows, 3).tolist()}",
-                "a full cluster drops its OLDEST member (the first of its list), not the newest; "
-                + hint,
+                f"size, but other members): {_member_difference(expected_rows, got_rows)}",
+                hint
+                if diagnosed
+                else "a full cluster drops its OLDEST member (the first of its list), not the "
+                "newest; " + hint,
             )
     check.passed.append(f"{label}: sizes {sizes}, centres and members as ClusterMemory")
+
+
+def _member_difference(expected_rows: np.ndarray, got_rows: np.ndarray) -> str:
+    """The first state ClusterMemory's cluster holds and the learner's lacks, and vice versa."""
+    expected_set = {tuple(row) for row in expected_rows}
+    got_set = {tuple(row) for row in got_rows}
+    missing = [row for row in expected_rows if tuple(row) not in got_set]
+    extra = [row for row in got_rows if tuple(row) not in expected_set]
+    parts = []
+    if missing:
+        parts.append(f"it should hold the state {np.round(missing[0], 4).tolist()}")
+    if extra:
+        parts.append(f"yours holds {np.round(extra[0], 4).tolist()} instead")
+    return ", ".join(parts) + f" ({len(missing)} of {len(expected_rows)} members differ)"
 
 
 def check_cluster_stream(cluster_stream) -> None:
@@ -349,6 +499,9 @@ def check_cluster_stream(cluster_stream) -> None:
     left empty), a second transition identical to the first (it must still open cluster 1), a
     tie (cluster 0 wins), clusters of one transition, one cluster (a ring buffer), and a
     capacity that ``n_clusters`` does not divide (each cluster holds ``capacity // n_clusters``).
+    When the answer equals what a catalogued mistake returns (the newest evicted, no eviction,
+    rounded sizes, ties to the last, empty clusters centred at the origin, centres that never
+    move, lists newest first), the hint names that mistake.
 
     Raises:
         CheckFailed: naming the first case that differs, what ClusterMemory holds, what came
