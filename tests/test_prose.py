@@ -150,6 +150,7 @@ def test_display_maths_stands_alone(lesson):
         ("[the run](results/paper/seed-3.json) and https://x.org/a1 <a href='7'>", []),
         ("Lesson 03, lessons 05–07, exercise 05.1, check 06.2, Fig. 9, Figs. 7/8", []),
         ("Table 1, §III-D, §6.7, section 4, Eq. (3), Try this 2, in 2013", []),
+        ("Lin (1992), Sutton & Barto 2018, Mnih et al. 2015; it holds 1998", ["1998"]),
         ("1. describe\n## 6. Training\n   2. next", []),
         ("seed 7 of 2000 (not a year), cart-v1 and x_2", ["7", "2000"]),
         ("−614.9 over 10–12 %", ["614.9", "10", "12"]),

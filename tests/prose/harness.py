@@ -51,9 +51,10 @@ counted (:func:`unmarked_numbers`; each exemption is tested in tests/test_prose.
   attributes (``<span data-quote=…>``, ``<details>``), link targets ``](…)`` and bare URLs;
 * references that are not quantities: ``lesson(s) NN``, ``exercise NN.N``, ``check NN.N``,
   ``Fig. N`` / ``Figure N`` / ``Figs. N–M``, ``Table N``, ``§…`` and ``section N``,
-  ``Eq. N`` / ``equation (N)``, ``Try this N``, years 1950–1999 and 2010–2029 (not 2000–2009:
-  2000 is the paper's memory size), and markers of numbered lists and headings (``1. ``,
-  ``## 6. Training``) at the start of a line.
+  ``Eq. N`` / ``equation (N)``, ``Try this N``, years in a citation (1950–1999 and 2010–2029
+  after ``(``, ``in ``, ``et al. `` or a capitalised word: ``Lin (1992)``, ``Barto 2018``; not
+  ``holds 1998``, and never 2000–2009: 2000 is the paper's memory size), and markers of numbered
+  lists and headings (``1. ``, ``## 6. Training``) at the start of a line.
 
 Numbers spelled out in words ("two orders of magnitude") are not seen by the test: the audit
 covers them by reading.
@@ -175,6 +176,13 @@ class Sources:
             f"{where} of {_one(self.root / 'site' / 'executed', lesson).relative_to(self.root)}"
         )
 
+    def manifest(self, lesson: int | str) -> dict:
+        """The executed lesson's manifest ``site/executed/NN_*.json`` (command, commit, seconds)."""
+        import json
+
+        path = _one(self.root / "site" / "executed", lesson).with_suffix(".json")
+        return json.loads(path.read_text())
+
     def results(self, folder: str):
         """``load_results(ROOT / "results" / folder)``, loaded once (e.g. ``"paper"``)."""
         if folder not in self._results:
@@ -231,7 +239,10 @@ REFERENCES = [
     re.compile(rf"\bsections?\s+{_RANGE}", re.IGNORECASE),
     re.compile(rf"\b(?:eqs?\.|equations?)\s*\(?{_NUMBER}\)?", re.IGNORECASE),
     re.compile(rf"\btry this\s+{_RANGE}", re.IGNORECASE),
-    re.compile(r"(?<![\w.,])(?:19[5-9]\d|20[12]\d)(?![\w.,]\d)"),  # years
+    # years 1950–1999 and 2010–2029 after "(", "in ", "et al. " or a capitalised word ("Lin 1992")
+    re.compile(
+        r"(?:\(|\bin\s+|\bet al\.,?\s+|\b[A-Z][\w.&]*,?\s+)(?:19[5-9]\d|20[12]\d)(?![\w.,]\d)"
+    ),
     re.compile(r"^[ \t]*(?:#+[ \t]*)?\d+[.)][ \t]", re.MULTILINE),  # list / heading markers
 ]
 NUMBER = re.compile(rf"(?<![\w.]){_NUMBER}")
