@@ -49,6 +49,12 @@ def naive_sum_of_squares(count, mean, m2, x):
     return count, mean, squares - count * mean**2
 
 
+def new_mean_twice(count, mean, m2, x):
+    count += 1
+    mean = mean + (x - mean) / count
+    return count, mean, m2 + (x - mean) ** 2
+
+
 def returns_variance(count, mean, m2, x):
     count, mean, m2 = welford_update(count, mean, m2, x)
     return count, mean, m2 / count
@@ -81,17 +87,18 @@ def test_other_right_forms_pass(right):
     checks.check_welford_update(right)
 
 
-@pytest.mark.parametrize(
-    ("wrong", "case", "hint"),
-    [
-        (old_mean_twice, "the first vector", "UPDATED mean"),
-        (naive_sum_of_squares, "300 vectors near 1e9", "cancels catastrophically"),
-        (returns_variance, "40 vectors of 3 features", "the SUM of squared deviations"),
-        (count_not_incremented, "the first vector", "return count + 1"),
-        (divides_by_old_count, "the first vector", "increment the count BEFORE dividing"),
-        (returns_a_list, "the first vector", "return a tuple (count, mean, m2)"),
-    ],
-)
+WELFORD_MISTAKES = [
+    (old_mean_twice, "the first vector", "from the OLD mean and from the UPDATED one"),
+    (new_mean_twice, "40 vectors of 3 features", "squaring the deviation from the UPDATED mean"),
+    (naive_sum_of_squares, "300 vectors near 1e9", "cancels catastrophically"),
+    (returns_variance, "40 vectors of 3 features", "the SUM of squared deviations"),
+    (count_not_incremented, "the first vector", "return count + 1"),
+    (divides_by_old_count, "the first vector", "increment the count BEFORE dividing"),
+    (returns_a_list, "the first vector", "return a tuple (count, mean, m2)"),
+]
+
+
+@pytest.mark.parametrize(("wrong", "case", "hint"), WELFORD_MISTAKES)
 def test_wrong_welford_updates_are_rejected(wrong, case, hint):
     with pytest.raises(CheckFailed) as failure:
         checks.check_welford_update(wrong)
@@ -159,6 +166,17 @@ def farthest(centres, vector, count, m2):
     return int(np.argmax((((centres - vector) / scale) ** 2).sum(axis=1)))
 
 
+def ties_to_the_last(centres, vector, count, m2):
+    std = np.sqrt(m2 / count)
+    scale = np.where(std > 0, std, 1.0)
+    best, best_distance = 0, np.inf
+    for k, centre in enumerate(centres):
+        distance = (((centre - vector) / scale) ** 2).sum()
+        if distance <= best_distance:
+            best, best_distance = k, distance
+    return best
+
+
 def returns_distances(centres, vector, count, m2):
     std = np.sqrt(m2 / count)
     scale = np.where(std > 0, std, 1.0)
@@ -175,17 +193,18 @@ def test_the_sample_std_is_accepted():
     checks.check_standardised_nearest_centre(sample_std)
 
 
-@pytest.mark.parametrize(
-    ("wrong", "case", "hint"),
-    [
-        (raw_distances, "feature 0 in thousandths", "raw distances let the widest feature decide"),
-        (no_zero_rule, "feature 1 constant so far", "divide by 1 instead"),
-        (by_variance, "std [2, 1]", "not by the variance"),
-        (multiplied, "feature 0 in thousandths", "DIVIDE by the scale"),
-        (farthest, "feature 0 in thousandths", "argmin, not argmax"),
-        (returns_distances, "feature 0 in thousandths", "not its distance"),
-    ],
-)
+NEAREST_MISTAKES = [
+    (raw_distances, "feature 0 in thousandths", "raw distances let the widest feature decide"),
+    (no_zero_rule, "feature 1 constant so far", "divide by 1 instead"),
+    (by_variance, "std [2, 1]", "not by the variance"),
+    (multiplied, "feature 0 in thousandths", "DIVIDE by the scale"),
+    (farthest, "feature 0 in thousandths", "argmin, not argmax"),
+    (ties_to_the_last, "a tie", "the LOWEST index wins"),
+    (returns_distances, "feature 0 in thousandths", "not its distance"),
+]
+
+
+@pytest.mark.parametrize(("wrong", "case", "hint"), NEAREST_MISTAKES)
 def test_wrong_nearest_centres_are_rejected(wrong, case, hint):
     with pytest.raises(CheckFailed) as failure:
         checks.check_standardised_nearest_centre(wrong)
@@ -281,22 +300,22 @@ def test_huber_with_less_or_equal_passes():
     checks.check_huber(huber_le)
 
 
-@pytest.mark.parametrize(
-    ("wrong", "case", "hint"),
-    [
-        (l1_shifted, "small errors", "near 0 it must be flat"),
-        (l1, "small errors", "L1 loss"),
-        (half_squared, "the switch point", "grows linearly"),
-        (squared, "small errors", "the squared error"),
-        (no_half, "small errors", "with the ½"),
-        (doubled, "small errors", "both branches are half of yours"),
-        (no_offset, "the switch point", "subtract ½ in the linear branch"),
-        (no_abs_in_switch, "the switch point", "a large NEGATIVE error is large too"),
-        (no_abs_in_branch, "the switch point", "a loss is never negative"),
-        (switch_at_two, "the switch point", "at any other point"),
-        (averaged, "small errors", "one loss per TD error"),
-    ],
-)
+HUBER_MISTAKES = [
+    (l1_shifted, "small errors", "near 0 it must be flat"),
+    (l1, "small errors", "L1 loss"),
+    (half_squared, "the switch point", "grows linearly"),
+    (squared, "small errors", "the squared error"),
+    (no_half, "small errors", "with the ½"),
+    (doubled, "small errors", "both branches are half of yours"),
+    (no_offset, "the switch point", "subtract ½ in the linear branch"),
+    (no_abs_in_switch, "the switch point", "a large NEGATIVE error is large too"),
+    (no_abs_in_branch, "the switch point", "a loss is never negative"),
+    (switch_at_two, "the switch point", "at any other point"),
+    (averaged, "small errors", "one loss per TD error"),
+]
+
+
+@pytest.mark.parametrize(("wrong", "case", "hint"), HUBER_MISTAKES)
 def test_wrong_hubers_are_rejected(wrong, case, hint):
     with pytest.raises(CheckFailed) as failure:
         checks.check_huber(wrong)
@@ -312,6 +331,50 @@ def test_the_reference_is_the_packages_loss():
 
     x = np.linspace(-4, 4, 81)
     np.testing.assert_allclose(td_loss(torch.tensor(x), "huber").numpy(), huber(x), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "catalogue",
+    [WELFORD_MISTAKES, NEAREST_MISTAKES, HUBER_MISTAKES],
+    ids=["10.1", "10.2", "10.3"],
+)
+def test_each_catalogued_mistake_has_its_own_hint(catalogue):
+    hints = [hint for _, _, hint in catalogue]
+    assert len(catalogue) >= 5 and len(set(hints)) == len(hints)
+
+
+@pytest.mark.parametrize(
+    ("check", "number"),
+    [
+        (checks.check_welford_update, "10.1"),
+        (checks.check_standardised_nearest_centre, "10.2"),
+        (checks.check_huber, "10.3"),
+    ],
+)
+def test_no_hint_is_the_solution_line(check, number):
+    """Whatever is wrong, a hint describes the idea: no code of the reference solution in it."""
+
+    @exercise(number, "a wrong answer no catalogue knows")
+    def odd(*args):
+        return (
+            7
+            if number == "10.2"
+            else (args[0] + 5, args[1] * 3, args[2] - 1)
+            if number == "10.1"
+            else np.cos(args[0])
+        )
+
+    with pytest.raises(CheckFailed) as failure:
+        check(odd)
+    hint = str(failure.value).split("Hint:")[1]
+    for code in (
+        "np.where",
+        "np.abs(d)",
+        "delta = x - mean",
+        "sqrt(m2 / count); scale",
+        "argmin over",
+    ):
+        assert code not in hint, hint
 
 
 # --------------------------------------------------------------------------- unfinished

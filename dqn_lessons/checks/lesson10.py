@@ -57,6 +57,12 @@ def _naive(count, mean, m2, x):
     return count, mean, squares - count * mean**2
 
 
+def _new_mean_twice(count, mean, m2, x):
+    count = count + 1
+    mean = mean + (x - mean) / count
+    return count, mean, m2 + (x - mean) ** 2
+
+
 def _variance_returned(count, mean, m2, x):
     count, mean, m2 = _welford(count, mean, m2, x)
     return count, mean, m2 / count
@@ -88,8 +94,11 @@ def _same_step(a, b, rtol=1e-7, atol=1e-9) -> bool:
     )
 
 
-def _welford_hint(count, mean, m2, x, got) -> str:
-    """The likely mistake of one step (the learner's output from these inputs)."""
+def _welford_hint(count, mean, m2, x, got, function=None) -> str:
+    """The likely mistake of one step (the learner's output from these inputs).
+
+    With the learner's ``function``, a catalogued mistake must also match it on a second step,
+    from a state with a count of 3 (two mistakes can agree on one step)."""
     step = _as_step(got)
     if step is None:
         return "return a tuple (count, mean, m2): an int and two arrays of x's shape"
@@ -102,24 +111,35 @@ def _welford_hint(count, mean, m2, x, got) -> str:
         )
     wrong = {
         "return count + 1: one more vector has been seen": _count_not_incremented,
-        "the second factor uses the UPDATED mean: m2 += delta * (x - new mean), where delta = "
-        "x - old mean (delta ** 2 counts the new vector's deviation from the old mean twice)": (
-            _old_mean_twice
-        ),
+        "m2 grows by the product of two deviations of x: from the OLD mean and from the "
+        "UPDATED one (squaring the deviation from the old mean counts it twice)": (_old_mean_twice),
+        "squaring the deviation from the UPDATED mean undercounts: one of the two factors is "
+        "x's deviation from the OLD mean (before this vector moved it)": _new_mean_twice,
         "return m2, the SUM of squared deviations from the mean; the variance is m2 / count, "
         "computed by whoever needs it": _variance_returned,
         "the sum of squares minus n · mean² cancels catastrophically when the mean is large "
-        "compared with the spread (two huge, nearly equal numbers): update m2 with the "
-        "deviations, delta = x - mean (Welford)": _naive,
+        "compared with the spread (two huge, nearly equal numbers): grow m2 from the "
+        "deviations of x from the mean instead (Welford's idea)": _naive,
     }
+    probe = (3, np.full(np.shape(x), 1.0), np.full(np.shape(x), 2.0), np.full(np.shape(x), 2.5))
+    probed = None
+    if function is not None:
+        try:
+            probed = _as_step(function(probe[0], probe[1].copy(), probe[2].copy(), probe[3]))
+        except Exception:  # the failing step said what was wrong; here we only look for a pattern
+            probed = None
     for hint, variant in wrong.items():
         guess = _as_step(variant(count, mean.copy(), m2.copy(), x))
         right = _as_step(_welford(count, mean.copy(), m2.copy(), x))
         if _same_step(step, guess) and not _same_step(guess, right):
-            return hint
+            if probed is None or _same_step(
+                probed, _as_step(variant(probe[0], probe[1].copy(), probe[2].copy(), probe[3]))
+            ):
+                return hint
     return (
-        "count += 1; delta = x - mean; mean = mean + delta / count; "
-        "m2 = m2 + delta * (x - mean)   (with the new mean in the last factor)"
+        "one more vector: the count grows by one, the mean moves a 1/count share of the way "
+        "towards x, and m2 grows by x's deviation from the old mean times its deviation from "
+        "the new one"
     )
 
 
@@ -140,7 +160,7 @@ def _run_stream(check: Checker, label: str, function: Callable, stream: np.ndarr
                 f"step {i + 1} (count {count} -> {count + 1}, x = {np.round(x, 4).tolist()}): "
                 f"expected (count, mean, m2) = ({count + 1}, {np.round(expected[1], 6).tolist()}, "
                 f"{np.round(expected[2], 6).tolist()}), got {_short(shown)}",
-                _welford_hint(count, mean, m2, x, got),
+                _welford_hint(count, mean, m2, x, got, function),
             )
         state = (int(step[0]), step[1], step[2])
     return state
@@ -176,7 +196,8 @@ def check_welford_update(function: Callable) -> None:
 
     Raises:
         CheckFailed: naming the case and step, the expected and returned triple, and the likely
-            mistake (the old mean in both factors, returning the variance, the naive formula, …).
+            mistake (the old or the new mean in both factors, returning the variance, the naive
+            formula, …).
     """
     check = Checker("10.1", "Welford's running mean and spread")
     x = np.array([2.0, -1.0, 0.5])
@@ -211,7 +232,7 @@ def check_welford_update(function: Callable) -> None:
             f"{label}: mean against numpy's",
             mean,
             stream.mean(axis=0),
-            "mean = mean + (x - mean) / count",
+            "the mean moves a 1/count share of the way from the old mean towards x",
             rtol=1e-9,
             atol=1e-9,
         )
@@ -219,7 +240,7 @@ def check_welford_update(function: Callable) -> None:
             f"{label}: m2 against numpy's n · var",
             m2,
             n * stream.var(axis=0),
-            "m2 = m2 + delta * (x - new mean)",
+            "m2 is the running SUM of squared deviations from the mean (n · variance)",
             rtol=1e-6,
             atol=1e-9,
         )
@@ -327,6 +348,13 @@ _NEAREST_CASES = [
         1,
         [0.0, 0.0, 0.0],
     ),
+    (
+        "a tie (std [2, 1]): vector [1, 0] is 0.5 from centres [0, 0] and [2, 0], not [5, 0]",
+        [[0.0, 0.0], [2.0, 0.0], [5.0, 0.0]],
+        [1.0, 0.0],
+        4,
+        [16.0, 4.0],
+    ),
 ]
 """The hand-made cases of 10.2: (label, centres, vector, count, m2). Together they tell the
 typical wrong answers apart (each gives a different pattern of answers over them)."""
@@ -336,6 +364,7 @@ def _nearest_variants(centres, vector, count, m2) -> list[tuple[str, int]]:
     """The typical wrong answers' centres for one case, each with its hint."""
     m2 = np.asarray(m2, dtype=float)
     scale = _scale(count, m2)
+    squared = (((centres - vector) / scale) ** 2).sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         return [
             (
@@ -360,6 +389,11 @@ def _nearest_variants(centres, vector, count, m2) -> list[tuple[str, int]]:
                 "the nearest centre has the SMALLEST distance (argmin, not argmax)",
                 int(np.argmax((((centres - vector) / scale) ** 2).sum(axis=1))),
             ),
+            (
+                "on a tie the LOWEST index wins, as np.argmin (and ClusterMemory) decide: a "
+                "loop that updates on `<=` keeps the last",
+                int(np.flatnonzero(np.isclose(squared, squared.min()))[-1]),
+            ),
         ]
 
 
@@ -383,8 +417,9 @@ def _nearest_hint(function, got) -> str:
         if pattern == answers and pattern != right:
             return hint
     return (
-        "std = sqrt(m2 / count); scale = where(std > 0, std, 1); return the argmin over the "
-        "centres of sum(((centres - vector) / scale) ** 2, axis=1)"
+        "divide each feature's difference by that feature's population standard deviation "
+        "(from m2 and count; 1 where it is 0), then take the centre with the smallest sum of "
+        "squares, the lowest index on a tie"
     )
 
 
@@ -408,7 +443,7 @@ def check_standardised_nearest_centre(function: Callable) -> None:
     ``np.argmin``). Cases: features in units 1000 apart (raw and standardised distances pick
     different centres); standard deviations 2 and 1 (dividing by the variance picks the other
     centre); a feature constant so far (m2 = 0); the first vector after one (count = 1, all
-    scales 1); and 150 states with spreads 1, 100, 0.01 and one feature always 0, each added to
+    scales 1); a three-way case with a tie (the lowest index wins); and 150 states with spreads 1, 100, 0.01 and one feature always 0, each added to
     a ``ClusterMemory(capacity=800, n_clusters=4, distance_on="state",
     distance_scaling="standardised")``, whose choice of cluster the learner's must match.
 
@@ -417,7 +452,8 @@ def check_standardised_nearest_centre(function: Callable) -> None:
 
     Raises:
         CheckFailed: naming the case, the expected and returned centre, and the likely mistake
-            (raw distances, the variance, no rule for a zero spread, argmax).
+            (raw distances, the variance, no rule for a zero spread, argmax, the last of a
+            tie).
     """
     check = Checker("10.2", "the nearest centre in standardised units")
     for label, centres, vector, count, m2 in _NEAREST_CASES:
@@ -490,6 +526,12 @@ _HUBER_PROBE = np.array(
 wrong answers all give different losses on it."""
 
 
+_HUBER_HINT = (
+    "Huber is quadratic (half the square) for TD errors smaller than 1 in size, and linear "
+    "beyond, shifted so that the two pieces meet at |δ| = 1 with the same value and slope"
+)
+
+
 def _huber_hint(function, got, x: np.ndarray) -> str:
     try:
         got = np.asarray(got, dtype=float)
@@ -507,7 +549,7 @@ def _huber_hint(function, got, x: np.ndarray) -> str:
     try:
         got = np.asarray(function(x.copy()), dtype=float)
     except Exception:  # the failing case said what was wrong; here we only look for a pattern
-        return "np.where(np.abs(d) < 1, 0.5 * d**2, np.abs(d) - 0.5)"
+        return _HUBER_HINT
     if got.shape != x.shape:
         return "return one loss per TD error, of td_errors' shape"
     a = np.abs(x)
@@ -551,7 +593,7 @@ def _huber_hint(function, got, x: np.ndarray) -> str:
             guess, right, rtol=1e-6, atol=1e-9
         ):
             return hint
-    return "np.where(np.abs(d) < 1, 0.5 * d**2, np.abs(d) - 0.5)"
+    return _HUBER_HINT
 
 
 def check_huber(function: Callable) -> None:
