@@ -207,3 +207,110 @@ def test_gradient_clipping_limits_the_step():
     agent.clip_gradients()
     clipped = torch.sqrt(sum((p.grad**2).sum() for p in agent.online.parameters())).item()
     assert unclipped > 0.5 and clipped == pytest.approx(0.5, rel=1e-4)
+
+
+# -- each piece of the update, against a result computed without the package's functions -------
+# (issue 26: break each piece once on purpose and some test must fail; these are the tests that
+# fail when clipping is dropped or when the target network picks a′ under Double DQN)
+
+from dqn_lessons.agent import target_network_values  # noqa: E402
+
+
+def gradient_norm(parameters) -> float:
+    return float(torch.sqrt(sum((p.grad.double() ** 2).sum() for p in parameters)))
+
+
+def record_gradient_norms(agent) -> list[float]:
+    """Make the agent's optimiser note the L2 norm of the gradient it is given at each step."""
+    seen, step = [], agent.optimizer.step
+
+    def noting_step(*args, **kwargs):
+        seen.append(gradient_norm(agent.online.parameters()))
+        return step(*args, **kwargs)
+
+    agent.optimizer.step = noting_step
+    return seen
+
+
+@pytest.mark.parametrize("target_update", [0, 5])
+def test_adam_is_given_the_gradient_clipped_to_max_grad_norm(target_update):
+    """The textbook loss's gradient, computed here with plain autograd, is far longer than 0.5;
+    the gradient the agent's Adam steps with must be exactly 0.5 long — and a gradient shorter
+    than max_grad_norm must reach Adam unchanged."""
+    batch = make_batch(np.random.default_rng(0))._replace(rewards=np.full(64, 100.0, np.float32))
+    for max_grad_norm, clipped in ((0.5, True), (1e6, False)):
+        config = DQNConfig(max_grad_norm=max_grad_norm, target_update=target_update)
+        agent = DQNAgent(4, 2, config, np.random.default_rng(1))
+        net = copy.deepcopy(agent.online)
+        reference_loss(net, batch, config.gamma, copy.deepcopy(agent.target)).backward()
+        unclipped = gradient_norm(net.parameters())
+        seen = record_gradient_norms(agent)
+        agent.learn(batch)
+        assert unclipped > 10.0
+        expected = max_grad_norm if clipped else unclipped
+        assert seen == [pytest.approx(expected, rel=1e-4)]
+
+
+def test_clipping_changes_the_weights_as_clipping_by_hand_does():
+    """Three steps with gradients of very different lengths: Adam's moments see the clipped
+    gradients (scaled here by hand, min(1, max / (norm + 1e-6)) as torch's clip_grad_norm_)."""
+    rng = np.random.default_rng(5)
+    config = DQNConfig(max_grad_norm=1.0, learning_rate=0.01)
+    agent = DQNAgent(4, 2, config, np.random.default_rng(2))
+    net = copy.deepcopy(agent.online)
+    optimizer = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
+    for reward in (1000.0, 0.01, 30.0):
+        batch = make_batch(rng)._replace(rewards=np.full(64, reward, np.float32))
+        optimizer.zero_grad()
+        reference_loss(net, batch, config.gamma).backward()
+        scale = min(1.0, config.max_grad_norm / (gradient_norm(net.parameters()) + 1e-6))
+        for p in net.parameters():
+            p.grad.mul_(scale)
+        optimizer.step()
+        agent.learn(batch)
+    for pa, pb in zip(agent.online.parameters(), net.parameters(), strict=True):
+        torch.testing.assert_close(pa, pb, rtol=1e-4, atol=1e-5)
+
+
+class FixedQ(torch.nn.Module):
+    """A "network" that gives every state the same Q-values (for hand-computed targets)."""
+
+    def __init__(self, values):
+        super().__init__()
+        self.values = torch.tensor(values, dtype=torch.float32)
+
+    def forward(self, states):
+        return self.values.expand(*states.shape[:-1], len(self.values))
+
+
+def test_target_network_values_by_hand():
+    # the online network prefers a′ = 1; the target network values the actions 5, 0, 4
+    online, target = FixedQ([1.0, 3.0, 2.0]), FixedQ([5.0, 0.0, 4.0])
+    s2 = torch.zeros(2, 4)
+    assert target_network_values(s2, online, target, double_dqn=True).tolist() == [0.0, 0.0]
+    assert target_network_values(s2, online, target, double_dqn=False).tolist() == [5.0, 5.0]
+    stacked = torch.zeros(3, 2, 4)  # (S, B, d): the batched learner's shape
+    assert target_network_values(stacked, online, target, True).shape == (3, 2)
+    assert (target_network_values(stacked, online, target, True) == 0.0).all()
+
+
+def test_double_dqn_values_the_online_networks_choice_with_the_target_network():
+    """With a target network that differs from the online one, the loss is the textbook
+    Double-DQN loss (a′ = argmax of the online network, valued by the target), which differs
+    from the plain target network's max on this batch."""
+    batch = make_batch(np.random.default_rng(6))
+    config = DQNConfig(target_update=100, double_dqn=True)
+    agent = DQNAgent(4, 2, config, np.random.default_rng(3))
+    generator = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        for p in agent.target.parameters():
+            p.add_(torch.randn(p.shape, generator=generator))
+    online, target = copy.deepcopy(agent.online), copy.deepcopy(agent.target)
+    s2 = torch.from_numpy(batch.next_states)
+    with torch.no_grad():
+        online_choice = online(s2).argmax(1)
+        assert (online_choice != target(s2).argmax(1)).any()  # the two networks disagree
+    double = float(reference_loss(online, batch, config.gamma, target, double=True))
+    plain = float(reference_loss(online, batch, config.gamma, target, double=False))
+    assert abs(double - plain) > 1e-3
+    assert agent.learn(batch) == pytest.approx(double, rel=1e-5)

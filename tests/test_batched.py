@@ -398,3 +398,96 @@ def test_release_free_memory_calls_malloc_trim_0_and_says_what_it_returned(monke
     assert calls == [0, 0]
     monkeypatch.setattr(batched, "_MALLOC_TRIM", None)  # no malloc_trim in the C library
     assert batched.release_free_memory() is False
+
+
+# -- each piece of the batched update, against single networks computed by hand ----------------
+
+
+def textbook_loss(net, batch, gamma, target_net=None, double=False):
+    """One seed's DQN loss with plain torch (two forwards; no package function)."""
+    s, s2 = torch.from_numpy(batch.states), torch.from_numpy(batch.next_states)
+    with torch.no_grad():
+        values = net(s2) if target_net is None else target_net(s2)
+        if double:
+            next_value = values.gather(1, net(s2).argmax(1, keepdim=True)).squeeze(1)
+        else:
+            next_value = values.max(1).values
+        y = (
+            torch.from_numpy(batch.rewards)
+            + gamma * (1 - torch.from_numpy(batch.terminated)) * next_value
+        )
+    q = net(s).gather(1, torch.from_numpy(batch.actions).unsqueeze(1)).squeeze(1)
+    return torch.mean((q - y) ** 2)
+
+
+def seed_networks(learner, network, n, state_dim=4, n_actions=2):
+    """Slice i of a stacked network as a single QNetwork, for i < n."""
+    copies = []
+    for i in range(n):
+        single = DQNAgent(state_dim, n_actions, DQNConfig(), np.random.default_rng(100)).online
+        network.copy_into(i, single)
+        copies.append(single)
+    return copies
+
+
+@pytest.mark.parametrize("per_seed_start", [False, True], ids=["fused-adam", "slice-adam"])
+def test_each_seeds_gradient_reaches_adam_clipped_to_max_grad_norm(per_seed_start):
+    """Per seed, the norm of the gradient the optimiser steps with is min(norm, max_grad_norm),
+    the norm computed here from that seed's network alone."""
+    config = DQNConfig(max_grad_norm=50.0)  # the three seeds' norms: ≈ 4500, 23 and 490
+    learner = _BatchedLearner(
+        [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(3)],
+        config,
+        per_seed_start=per_seed_start,
+    )
+    rng = np.random.default_rng(8)
+    batches = [
+        random_batch(rng)._replace(rewards=np.full(64, reward, np.float32))
+        for reward in (500.0, 0.0, 50.0)
+    ]
+    unclipped = []
+    for net, batch in zip(seed_networks(learner, learner.online, 3), batches, strict=True):
+        textbook_loss(net, batch, config.gamma).backward()
+        unclipped.append(float(torch.sqrt(sum((p.grad**2).sum() for p in net.parameters()))))
+    seen, step = [], learner.optimizer.step
+
+    def noting_step(*args, **kwargs):
+        grads = [p.grad for p in learner.online.parameters()]
+        squares = sum((g.double() ** 2).flatten(1).sum(1) for g in grads)
+        seen.append(squares.sqrt().tolist())
+        return step(*args, **kwargs)
+
+    learner.optimizer.step = noting_step
+    learner.learn(batches)
+    expected = [min(norm, config.max_grad_norm) for norm in unclipped]
+    assert max(unclipped) > 10 * config.max_grad_norm  # some seeds are clipped...
+    assert min(unclipped) < config.max_grad_norm  # ... and one is not
+    np.testing.assert_allclose(seen, [expected], rtol=1e-4)
+
+
+@pytest.mark.parametrize("per_seed_start", [False, True], ids=["fused-adam", "slice-adam"])
+def test_batched_double_dqn_values_each_seeds_online_choice_with_its_target(per_seed_start):
+    config = DQNConfig(target_update=100, double_dqn=True)
+    learner = _BatchedLearner(
+        [DQNAgent(4, 2, config, np.random.default_rng(s)) for s in range(3)],
+        config,
+        per_seed_start=per_seed_start,
+    )
+    generator = torch.Generator().manual_seed(1)
+    with torch.no_grad():  # a target network that differs from the online one
+        for p in learner.target.parameters():
+            p.add_(torch.randn(p.shape, generator=generator))
+    onlines = seed_networks(learner, learner.online, 3)
+    targets = seed_networks(learner, learner.target, 3)
+    rng = np.random.default_rng(2)
+    batches = [random_batch(rng) for _ in range(3)]
+    double = [
+        float(textbook_loss(o, b, config.gamma, t, double=True))
+        for o, t, b in zip(onlines, targets, batches, strict=True)
+    ]
+    plain = [
+        float(textbook_loss(o, b, config.gamma, t))
+        for o, t, b in zip(onlines, targets, batches, strict=True)
+    ]
+    assert all(abs(d - p) > 1e-3 for d, p in zip(double, plain, strict=True))
+    np.testing.assert_allclose(learner.learn(batches), double, rtol=1e-5)
