@@ -32,6 +32,16 @@ several spans of its lesson (all must hold its value).
 
 A QUOTES function takes a :class:`Sources` and returns a ``str``; it should format the value the
 way the cell printed it (or the way the prose writes it), so that a changed run changes TEXT.
+:class:`Sources` gives ``executed(lesson)`` (the nbformat notebook), ``cell(lesson, cell_id)``,
+``outputs(lesson, cell_id)`` (the text a cell showed), ``find(lesson, regex, cell_id=None)``
+(group 1 of the first match, or an AssertionError naming what is missing), ``manifest(lesson)``
+(``site/executed/NN_*.json``: seconds, commit) and ``results(folder)`` (``load_results`` of
+``results/<folder>``, cached). A value the prose derives (a ratio, an ordering, a count) is
+computed from those inside the QUOTES function; a claim of an ordering can be held by an
+``assert`` there, or by a span whose TEXT is the ordering itself ("pole angular velocity (0.438)
+and cart position (0.412)"). A span may also hold words ("does not raise") computed by the test.
+A value that is pure arithmetic on fixed inputs (a softmax of the lesson's by-hand distances, a
+seeded sample) may be recomputed with the package itself, when that takes well under a second.
 
 **3. What the test checks** (``tests/test_prose.py``, per lesson; a lesson without a
 ``lessonNN.py`` is reported as skipped, naming the lesson):
