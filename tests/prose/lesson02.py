@@ -1,6 +1,7 @@
 """Lesson 02's quoted values (tests/test_prose.py; the mechanism: tests/prose/harness.py).
 
-The peaks of section 5 are read from the executed copy. "Try this" 5 quotes runs of
+The peaks of section 5 are read from the executed copy; that both curves of its right panel
+stay above the true value is recomputed with the lesson's own settings (seeded: it repeats). "Try this" 5 quotes runs of
 ``maximisation_bias`` the lesson does not make itself (1000 runs, seed 0, as the answer says);
 they are seeded and repeat exactly, so they are recomputed here.
 """
@@ -30,7 +31,19 @@ def _both(method: str, **settings) -> str:
     return f"{early} / {late}"
 
 
+def _above_true(_s: Sources) -> str:
+    """Section 5's right panel, recomputed with the lesson's budget (300 episodes, 5000 runs)."""
+    from dqn_lessons.tabular import maximisation_bias
+
+    lowest = min(
+        maximisation_bias(method, 300, 5000, seed=0).q_left.min()
+        for method in ("q_learning", "double_q_learning")
+    )
+    return "above the true −0.1" if lowest > -0.1 else f"not above −0.1 (lowest {lowest:+.3f})"
+
+
 QUOTES = {
+    "02.above_true": _above_true,
     "02.peak_q": lambda s: _peak(s, "Q-learning"),
     "02.peak_double": lambda s: _peak(s, "double Q-learning"),
     "02.bias_default_q": lambda s: _both("q_learning"),
