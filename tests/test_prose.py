@@ -170,3 +170,16 @@ def test_find_names_what_is_missing(sources):
     lesson = LESSONS[0]
     with pytest.raises(AssertionError, match=f"lesson {lesson}: .*matches nothing"):
         sources.find(lesson, r"(no such output \d{9})")
+
+
+def test_cells_by_index_or_id(sources):
+    by_id = [n for n in LESSONS if any(c.get("id") for c in sources.executed(n).cells)]
+    no_id = [n for n in LESSONS if n not in by_id]
+    for lesson in by_id[:1]:
+        cell = sources.executed(lesson).cells[1]
+        assert sources.cell(lesson, cell.id) is sources.cell(lesson, 1)
+    for lesson in no_id[:1]:
+        with pytest.raises(AssertionError, match="no ids: pass the index"):
+            sources.cell(lesson, "abc")
+    with pytest.raises(AssertionError, match="no cell 9999"):
+        sources.cell(LESSONS[0], 9999)

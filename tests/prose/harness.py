@@ -69,11 +69,12 @@ counted (:func:`unmarked_numbers`; each exemption is tested in tests/test_prose.
 Numbers spelled out in words ("two orders of magnitude") are not seen by the test: the audit
 covers them by reading.
 
-**Cells.** The lessons are nbformat 4.4 and have no cell ids, so ``cell_id`` is normally the
-cell's 0-based **index** (an ``int``): the index in ``site/executed/NN_*.ipynb``, the same as in
-``notebooks/`` while the two are executions of the same cells (the site cache re-executes a
-changed lesson). A ``str`` is matched against the cells' ``id`` fields, for a notebook that has
-them. Prefer ``find`` without a cell when the pattern is unique in the lesson. To see the
+**Cells.** ``cell_id`` is a ``str`` matched against the cells' ``id`` fields (lessons 03 and
+08–10 are nbformat 4.5 and have them; ``nbstripout --keep-id`` keeps them, so a cell of
+``notebooks/`` and of ``site/executed/`` share it), or an ``int``, the cell's 0-based **index**
+in ``site/executed/NN_*.ipynb`` (lessons 01, 02 and 04–07 are nbformat 4.4, without ids; the
+index is the same in ``notebooks/`` while the two hold the same cells). Messages name a markdown
+cell by its index in ``notebooks/``, and its id when it has one. Prefer ``find`` without a cell when the pattern is unique in the lesson. To see the
 indices, sources and outputs of a lesson::
 
     python tests/prose/harness.py 05
@@ -155,7 +156,12 @@ class Sources:
         for cell in cells:
             if cell.get("id") == cell_id:
                 return cell
-        raise AssertionError(f"lesson {lesson_number(lesson)}: no cell with id {cell_id!r}")
+        hint = (
+            " (this lesson's cells have no ids: pass the index as an int)"
+            if not any(c.get("id") for c in cells)
+            else ""
+        )
+        raise AssertionError(f"lesson {lesson_number(lesson)}: no cell with id {cell_id!r}{hint}")
 
     def outputs(self, lesson: int | str, cell_id: int | str) -> str:
         """The text of that cell's stream and ``text/plain`` outputs in the executed copy."""
@@ -206,10 +212,18 @@ class Sources:
 # The markdown: spans and unmarked numbers
 
 
-def markdown_cells(lesson: int | str, root: Path = ROOT) -> list[tuple[int, str]]:
-    """``[(cell index, source), ...]`` of the markdown cells of ``notebooks/NN_*.ipynb``."""
+def markdown_cells(lesson: int | str, root: Path = ROOT) -> list[tuple[str, str]]:
+    """``[(cell, source), ...]`` of the markdown cells of ``notebooks/NN_*.ipynb``.
+
+    ``cell`` names the cell for a message: its index, and its id when it has one (``"12 (id
+    5353c948)"``).
+    """
     nb = nbformat.read(_one(root / "notebooks", lesson), as_version=4)
-    return [(i, c.source) for i, c in enumerate(nb.cells) if c.cell_type == "markdown"]
+    return [
+        (f"{i} (id {c.id})" if c.get("id") else str(i), c.source)
+        for i, c in enumerate(nb.cells)
+        if c.cell_type == "markdown"
+    ]
 
 
 def spans(text: str) -> list[tuple[str, str]]:
