@@ -111,6 +111,8 @@ QUOTES = {
     # section 6 and Try this 4: lesson 08's shipped results
     "07.cl1_low": lambda s: f"{window_means(s, 'cl1').min():.0f}",
     "07.cl1_high": lambda s: f"{window_means(s, 'cl1').max():.0f}",
+    "07.cl1_score_low": lambda s: f"{min(run.score for run in s.results('paper')['cl1']):.0f}",
+    "07.cl1_score_high": lambda s: f"{max(run.score for run in s.results('paper')['cl1']):.0f}",
     "07.orders": lambda s: str(len(set(orders(s)))),
     "07.top": lambda s: places(s, 0),
     "07.last": lambda s: places(s, -1),
