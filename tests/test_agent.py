@@ -74,15 +74,19 @@ def test_terminated_transitions_do_not_bootstrap():
 
 
 def test_target_network_is_copied_every_target_update_steps():
+    """After learning step k the target holds the online weights of step 3·⌊k/3⌋ (the initial
+    weights before step 3): copied at steps 3, 6, 9, …, and left alone in between."""
     agent = DQNAgent(4, 2, DQNConfig(target_update=3), np.random.default_rng(0))
     rng = np.random.default_rng(1)
-    start = [p.clone() for p in agent.target.parameters()]
-    agent.learn(make_batch(rng))
-    agent.learn(make_batch(rng))
-    assert all(torch.equal(a, b) for a, b in zip(start, agent.target.parameters(), strict=True))
-    agent.learn(make_batch(rng))
-    for a, b in zip(agent.online.parameters(), agent.target.parameters(), strict=True):
-        assert torch.equal(a, b)
+    online_after = [[p.detach().clone() for p in agent.online.parameters()]]  # after step k
+    for k in range(1, 11):
+        agent.learn(make_batch(rng))
+        online_after.append([p.detach().clone() for p in agent.online.parameters()])
+        expected = online_after[3 * (k // 3)]
+        assert all(
+            torch.equal(a, b) for a, b in zip(expected, agent.target.parameters(), strict=True)
+        ), f"after learning step {k} the target should hold the weights of step {3 * (k // 3)}"
+        assert k % 3 == 0 or not torch.equal(online_after[k][0], agent.target.layers[0].weight)
 
 
 def test_act_greedy_and_random():

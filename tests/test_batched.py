@@ -50,7 +50,7 @@ def test_batched_learning_steps_equal_separate_steps(config, per_seed_start):
         per_seed_start=per_seed_start,
     )
     rng = np.random.default_rng(9)
-    for _ in range(3):  # several steps: Adam's moments and the target copy are exercised too
+    for _ in range(5):  # Adam's moments, and the target copies at steps 2 and 4 (not only once)
         batches = [random_batch(rng) for _ in seeds]
         expected = [agent.learn(b) for agent, b in zip(singles, batches, strict=True)]
         losses = learner.learn(batches)

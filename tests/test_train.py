@@ -187,3 +187,65 @@ def test_train_and_train_many_agree_on_a_lesson_10_task(small_zoo):
     assert single.learning_started >= 1
     n = single.learning_started
     np.testing.assert_array_equal(single.scores[:n], batched.scores[:n])
+
+
+# -- the learning start and the stored terminal flag, in every loop, by hand --------------------
+# (issue 26: each piece broken on purpose must fail a test; these fail when a loop starts
+# learning one step early or late, or stores a time-limit cut as a termination)
+
+from dqn_lessons.batched import train_many  # noqa: E402
+from dqn_lessons.multiagent import train_shared  # noqa: E402
+
+LOOPS = {
+    "train": lambda config, seeds: [
+        train(replace(config, seed=seed), progress=False) for seed in seeds
+    ],
+    "train_many": lambda config, seeds: train_many(config, seeds, progress=False),
+    "train_shared(private)": lambda config, seeds: train_shared(
+        config, seeds, memory="private", progress=False
+    ),
+    # agents take turns writing into one memory and wait for n_agents × L transitions: agent
+    # i's step t finds 2(t − 1) + i of them, so each also starts learning at its own step L + 1
+    "train_shared(shared)": lambda config, seeds: train_shared(
+        config, seeds, memory="shared", progress=False
+    ),
+}
+
+
+@pytest.mark.parametrize("memory", ["uniform", "cluster"])
+@pytest.mark.parametrize("loop", list(LOOPS))
+def test_learning_starts_at_the_step_after_the_memory_holds_learning_starts(loop, memory):
+    """ε is 1 until the memory holds ``learning_starts`` (L) transitions; the next step is the
+    first learning step, and ε then falls once per step: an episode whose last step is global
+    step T > L ends with ε = (1 − decay)^(T − L − 1), computed here from the episode lengths."""
+    starts, decay = 150, 0.01
+    config = replace(
+        PAPER_CONFIGS["cl1"],
+        episodes=15,
+        learning_starts=starts,
+        epsilon_decay=decay,
+        memory=memory,
+        n_clusters=2 if memory == "cluster" else 1,
+        memory_size=2000,  # no cluster fills up in these runs: a memory's length is the step count
+    )
+    for result in LOOPS[loop](config, [0, 3]):
+        last_steps = np.cumsum(result.scores)
+        expected = [1.0 if t <= starts else (1.0 - decay) ** (t - starts - 1) for t in last_steps]
+        assert last_steps[-1] > starts + 50  # the runs learn for a while
+        np.testing.assert_allclose(result.epsilons, expected, rtol=1e-9)
+        first = int(np.argmax(last_steps > starts))  # the episode holding step L + 1
+        assert result.learning_started == first
+
+
+@pytest.mark.parametrize("loop", list(LOOPS))
+def test_a_time_limit_cut_is_stored_as_not_terminated(loop):
+    """CartPole cannot fall within 5 steps (the pole starts within ±0.05 rad of upright, its
+    limit is ±0.21): with a 5-step limit every episode is truncated, and no stored transition
+    may carry terminated = 1 (it would stop the bootstrap)."""
+    config = replace(
+        PAPER_CONFIGS["cl1"], episodes=30, max_episode_steps=5, learning_starts=64, memory_size=400
+    )
+    for result in LOOPS[loop](config, [0, 1]):
+        assert (result.scores == 5).all()
+        batch = result.memory.sample(64, state=np.zeros(4, np.float32))
+        assert not batch.terminated.any()
