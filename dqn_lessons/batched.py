@@ -167,7 +167,8 @@ class SliceAdam:
         """Whether a step in which every slice learns may run in place (bitwise the same
         numbers as the masked update; False forces the masked one, which tests compare with)."""
 
-    def zero_grad(self, set_to_none: bool = True) -> None:
+    def zero_grad(self) -> None:
+        """Drop every gradient (``p.grad = None``), as torch's ``zero_grad()`` does by default."""
         for p in self.params:
             p.grad = None
 
@@ -334,7 +335,7 @@ class _BatchedLearner:
             learning = np.ones(len(batches), dtype=bool)
         mask = torch.from_numpy(np.asarray(learning, dtype=bool))
         loss = (per_seed * mask).sum()  # a seed that is not learning yet gets no gradient
-        self.optimizer.zero_grad(set_to_none=True)
+        self.optimizer.zero_grad()
         loss.backward()
         if self.max_grad_norm is not None:
             self.clip_gradients()
@@ -365,7 +366,6 @@ class _Run:
         self.log = EpisodeLog(config)
         self.state, _ = self.env.reset(seed=child_seed(self.rng))
         self.steps = 0
-        self.active = True
         self.seconds = 0.0
         self._new_episode()
 
@@ -514,7 +514,6 @@ def _retire(active: list[_Run], finished: list[int], learner: _BatchedLearner, s
     """Give finished seeds their final weights, drop their slices; return the still active."""
     for i in finished:
         learner.online.copy_into(i, active[i].agent.online)
-        active[i].active = False
         active[i].seconds = time.perf_counter() - start_time
     keep = [i for i in range(len(active)) if i not in finished]
     if keep:

@@ -49,7 +49,6 @@ __all__ = [
     "WeightGrid",
     "batch_composition",
     "cluster_labels",
-    "cluster_memory_from_run",
     "cluster_view",
     "cluster_weights_at",
     "fill_cluster_memory",
@@ -261,27 +260,6 @@ def fill_cluster_memory(
             added.append(i + 1)
             sizes.append(memory.cluster_sizes)
     return ClusterFill(memory, np.asarray(added, dtype=np.int64), np.asarray(sizes, np.int64))
-
-
-def cluster_memory_from_run(
-    result,
-    n_clusters: int,
-    weighting: str = "uniform",
-    distance_on: str = "transition",
-    last: int | None = None,
-    seed=0,
-) -> ClusterFill:
-    """Replay a recorded run (its last ``last`` transitions, or all) into a cluster memory.
-
-    The memory has the run's ``memory_size``. See :func:`fill_cluster_memory`.
-    """
-    transitions = transitions_from_run(result)
-    if last is not None:
-        last = _check_int("last", last)
-        transitions = Transitions(*(field[-last:] for field in transitions))
-    return fill_cluster_memory(
-        transitions, n_clusters, result.config.memory_size, weighting, distance_on, seed=seed
-    )
 
 
 def cluster_labels(memory: ClusterMemory) -> np.ndarray:
