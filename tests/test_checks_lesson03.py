@@ -46,23 +46,33 @@ def run_dqn(
     memory_seed=None,
     late_start=False,
     count_unfinished=False,
+    keep_state=False,
+    schedule_from_the_start=False,
+    never_learn=False,
+    cumulative_score=False,
+    ignore_episodes=False,
+    batch_size=None,
+    default_env=False,
 ):
     """The notebook's loop; the keyword arguments switch on one typical mistake each."""
     rng = np.random.default_rng(config.seed)
-    env = make_cartpole(config.max_episode_steps, config.final_reward)
+    if default_env:
+        env = make_cartpole()
+    else:
+        env = make_cartpole(config.max_episode_steps, config.final_reward)
     agent = DQNAgent(4, 2, config, rng)
     memory = ReplayMemory(config.memory_size, 4, seed=rng if memory_seed is None else memory_seed)
     exploration = EpsilonGreedy(config.epsilon_start, config.epsilon_min, config.epsilon_decay)
     scores, total_steps = [], 0
     state, _ = env.reset(seed=child_seed(rng) if reset_seed is None else reset_seed)
-    while len(scores) < config.episodes and total_steps < config.max_steps:
+    while (ignore_episodes or len(scores) < config.episodes) and total_steps < config.max_steps:
         steps_in_episode, epsilon, done = 0, 1.0, False
         while not done and total_steps < config.max_steps:
             if late_start:
                 learning = len(memory) > config.learning_starts
             else:
                 learning = len(memory) >= config.learning_starts
-            if learning:
+            if learning or schedule_from_the_start:
                 epsilon = exploration.step(steps_in_episode)
             action = agent.act(state, epsilon)
             next_state, reward, terminated, truncated, _ = env.step(action)
@@ -70,12 +80,13 @@ def run_dqn(
             memory.add(state, action, reward, next_state, stored)
             total_steps += 1
             steps_in_episode += 1
-            if learning:
-                agent.learn(memory.sample(config.batch_size))
-            state = next_state
+            if learning and not never_learn:
+                agent.learn(memory.sample(batch_size or config.batch_size))
+            if not keep_state:
+                state = next_state
             done = terminated or truncated
         if done or count_unfinished:
-            scores.append(steps_in_episode)
+            scores.append(total_steps if cumulative_score else steps_in_episode)
         state, _ = env.reset()
     env.close()
     return np.array(scores), memory
@@ -118,7 +129,7 @@ def test_dqn_target_rejects_a_missing_one_minus_terminated():
         return torch.from_numpy(batch.rewards) + gamma * next_q.max(dim=1).values
 
     message = _failure(lesson03.check_dqn_target, wrong)
-    assert "a terminal step" in message and "(1 − terminated)" in message
+    assert "a terminal step" in message and "its target is the reward alone" in message
 
 
 def test_dqn_target_rejects_the_max_over_the_current_state():
@@ -151,7 +162,8 @@ def test_dqn_target_rejects_a_fixed_gamma_and_a_kept_dimension():
     def kept_dim(online, batch, gamma):
         return dqn_target(online, batch, gamma).unsqueeze(1)
 
-    assert "shape (8,)" in _failure(lesson03.check_dqn_target, kept_dim)
+    message = _failure(lesson03.check_dqn_target, kept_dim)
+    assert "shape (8,)" in message and "without keeping a trailing dimension" in message
 
 
 def test_dqn_target_reports_an_exception_inside_the_learners_code():
@@ -197,7 +209,7 @@ def test_learn_step_rejects_a_gradient_through_the_target():
 
     message = _failure(lesson03.check_learn_step, _learn_step_with(target_fn=target_with_grad))
     assert "learning step 1" in message and "updated weights" in message
-    assert "torch.no_grad()" in message
+    assert "torch.no_grad()" in message and "the loss was right" in message
 
 
 def test_learn_step_rejects_a_missing_one_minus_terminated():
@@ -207,7 +219,7 @@ def test_learn_step_rejects_a_missing_one_minus_terminated():
         return torch.from_numpy(batch.rewards) + gamma * next_q.max(dim=1).values
 
     message = _failure(lesson03.check_learn_step, _learn_step_with(target_fn=no_terminated))
-    assert "learning step 2: a terminal step" in message and "(1 − terminated)" in message
+    assert "learning step 2: a terminal step" in message and "the reward alone" in message
 
 
 def test_learn_step_rejects_the_max_over_the_current_state():
@@ -233,7 +245,7 @@ def test_learn_step_rejects_a_sum_for_the_mean():
 
 def test_learn_step_rejects_a_forgotten_zero_grad():
     message = _failure(lesson03.check_learn_step, _learn_step_with(zero_grad=False))
-    assert "learning step 2" in message and "zero_grad()" in message
+    assert "learning step 2" in message and "clear the gradients before" in message
 
 
 def test_learn_step_rejects_a_missing_optimiser_step():
@@ -245,6 +257,7 @@ def test_learn_step_rejects_a_missing_optimiser_step():
 
     message = _failure(lesson03.check_learn_step, no_step)
     assert "learning step 1" in message and "updated weights" in message
+    assert "your weights did not change" in message
 
 
 def test_learn_step_names_an_unfinished_target_exercise():
@@ -263,7 +276,9 @@ def test_learn_step_names_an_unfinished_target_exercise():
 
 def test_training_loop_accepts_the_reference(capsys):
     lesson03.check_training_loop(run_dqn)
-    assert "all 2 checks passed" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "all 15 checks passed" in out
+    assert "✓ (optional) draw for draw the same run as train(config)" in out
 
 
 def test_the_check_config_reaches_the_time_limit_and_learns():
@@ -271,35 +286,60 @@ def test_the_check_config_reaches_the_time_limit_and_learns():
     scores, memory = run_dqn(config)
     assert (scores == config.max_episode_steps).sum() >= 3  # truncations happen
     assert len(memory) == config.max_steps <= config.memory_size  # all transitions kept
+    stored = lesson03._stored(memory)
+    terminal = stored["terminated"] == 1.0
+    assert config.final_reward != 0 and terminal.any()
+    assert (stored["rewards"][terminal] == config.final_reward).all()
 
 
-def test_training_loop_rejects_a_truncation_stored_as_done():
-    message = _failure(
-        lesson03.check_training_loop, lambda c: run_dqn(c, store_truncation_as_done=True)
-    )
-    assert "time limit" in message and "not `terminated or truncated`" in message
+@pytest.mark.parametrize(
+    "switches",
+    [dict(reset_seed=4), dict(memory_seed=4), dict(reset_seed=11, memory_seed=12)],
+    ids=["another reset seed", "another memory seed", "both"],
+)
+def test_a_correct_loop_with_other_draws_passes_with_a_note(switches, capsys):
+    """Any correct loop passes; only the optional line says it is not train's run."""
+    lesson03.check_training_loop(lambda c: run_dqn(c, **switches))
+    out = capsys.readouterr().out
+    assert "all 14 checks passed" in out, out
+    assert "· (optional) draw for draw the same run as train(config): no" in out, out
 
 
-def test_training_loop_rejects_wrong_seeds():
-    message = _failure(lesson03.check_training_loop, lambda c: run_dqn(c, reset_seed=c.seed))
-    assert "stored transition 0" in message and "env.reset(seed=child_seed(rng))" in message
-    message = _failure(lesson03.check_training_loop, lambda c: run_dqn(c, memory_seed=c.seed))
-    assert "ReplayMemory(…, seed=rng)" in message
+LOOP_MISTAKES = [
+    (dict(store_truncation_as_done=True), "time limit", "not `terminated or truncated`"),
+    (dict(late_start=True), "when learning starts", "not one step later"),
+    (dict(count_unfinished=True), "what is scored", "cut short by config.max_steps"),
+    (dict(keep_state=True), "stored transition 1", "the one of the step before"),
+    (dict(schedule_from_the_start=True), "the ε of each step", "the schedule is not touched"),
+    (dict(never_learn=True), "agent.learn was never called", "samples a batch from the memory"),
+    (dict(cumulative_score=True), "what is scored", "the length of ONE episode"),
+    (dict(ignore_episodes=True), "stopped after 5 episodes", "stop once config.episodes"),
+    (dict(batch_size=64), "samples config.batch_size = 32", "memory.sample(config.batch_size)"),
+    (dict(default_env=True), "the environment", "the config's time limit and final reward"),
+]
 
 
-def test_training_loop_rejects_a_late_start_of_learning():
-    message = _failure(lesson03.check_training_loop, lambda c: run_dqn(c, late_start=True))
-    assert "stored transition 101" in message and "the first learning step differs" in message
-
-
-def test_training_loop_rejects_a_counted_unfinished_episode():
-    message = _failure(lesson03.check_training_loop, lambda c: run_dqn(c, count_unfinished=True))
-    assert "the scores" in message and "cut short by config.max_steps" in message
+@pytest.mark.parametrize(
+    ("switches", "case", "hint"), LOOP_MISTAKES, ids=[next(iter(m[0])) for m in LOOP_MISTAKES]
+)
+def test_training_loop_rejects(switches, case, hint):
+    message = _failure(lesson03.check_training_loop, lambda c: run_dqn(c, **switches))
+    assert case in message and hint in message, message
 
 
 def test_training_loop_rejects_a_wrong_return_value():
     message = _failure(lesson03.check_training_loop, lambda c: run_dqn(c)[0])
     assert "expected (scores, memory)" in message
+
+
+def test_the_watched_names_are_restored():
+    import dqn_lessons.envs
+    import dqn_lessons.memory
+
+    before = (dqn_lessons.envs.make_cartpole, dqn_lessons.memory.ReplayMemory, make_cartpole)
+    _failure(lesson03.check_training_loop, lambda c: run_dqn(c, never_learn=True))
+    after = (dqn_lessons.envs.make_cartpole, dqn_lessons.memory.ReplayMemory, make_cartpole)
+    assert before == after
 
 
 # ----------------------------------------------------------------------------------------------
@@ -360,7 +400,7 @@ def test_target_network_target_rejects_a_missing_one_minus_terminated_and_a_grad
         return target_network_target(online, target, ones, gamma, double)
 
     message = _failure(lesson03.check_target_network_target, no_terminated)
-    assert "a terminal step" in message and "(1 − terminated)" in message
+    assert "a terminal step" in message and "the reward alone" in message
 
     def with_grad(online, target, batch, gamma, double):
         next_q = target(torch.from_numpy(batch.next_states))
@@ -412,3 +452,43 @@ def test_the_checks_are_deterministic():
     for name in first:
         np.testing.assert_array_equal(first[name].states, second[name].states)
     assert replace(lesson03.LOOP_CHECK_CONFIG).seed == lesson03.LOOP_CHECK_CONFIG.seed
+
+
+# ----------------------------------------------------------------------------------------------
+# Each catalogued mistake has its own hint (the hints the tests above look for)
+# ----------------------------------------------------------------------------------------------
+
+HINTS = {
+    "03.1": [
+        "its target is the reward alone",
+        "NEXT state",
+        "semi-gradient",
+        "use the γ passed in",
+        "without keeping a trailing dimension",
+    ],
+    "03.2": [
+        "the loss was right",
+        "the reward alone",
+        "NEXT state",
+        "of the action TAKEN",
+        "MEAN of the squared errors",
+        "clear the gradients before",
+        "your weights did not change",
+    ],
+    "03.3": [hint for _, _, hint in LOOP_MISTAKES],
+    "03.4": [
+        "the ONLINE network picks",
+        "TARGET network values s′",
+        "roles are swapped",
+        "you computed the Double DQN target",
+        "the reward alone",
+        "carries a gradient",
+        "NEXT state",
+    ],
+}
+
+
+@pytest.mark.parametrize("number", list(HINTS))
+def test_each_catalogued_mistake_has_its_own_hint(number):
+    hints = HINTS[number]
+    assert len(hints) >= 5 and len(set(hints)) == len(hints)

@@ -357,6 +357,7 @@ class Checker:
         self.name = _label(number, title)
         self.atol, self.rtol = atol, rtol
         self.passed: list[str] = []
+        self.notes: list[str] = []
 
     def fail(self, label: str, message: str, hint: str = "") -> None:
         """Fail with a message of one's own (for a case that is not a comparison)."""
@@ -394,11 +395,17 @@ class Checker:
             self.fail(label, message, hint)
         self.passed.append(label)
 
+    def note(self, text: str) -> None:
+        """Add a remark shown after the passed cases (an optional extra that did not hold)."""
+        self.notes.append(text)
+
     def done(self) -> None:
-        """Print the summary of the passed cases."""
+        """Print the summary of the passed cases, then any notes."""
         print(f"{self.name}: all {len(self.passed)} checks passed ✓")
         for label in self.passed:
             print(f"  ✓ {label}")
+        for text in self.notes:
+            print(f"  · {text}")
 
 
 def call(check: Checker, label: str, function: Callable, *args, **kwargs) -> Any:

@@ -7,8 +7,9 @@ Four exercises, each held against the package's one implementation:
   :func:`dqn_lessons.agent.target_network_values`;
 * 03.2 one learning step (target, MSE over Q(s, a), Adam) — against :meth:`DQNAgent.learn`
   from the same weights on the same batches (loss and updated weights within 1e-6);
-* 03.3 the training loop — against :func:`dqn_lessons.train.train` with the same config (the
-  same scores, the same stored transitions);
+* 03.3 the training loop — behaviour on a watched environment, memory and agent (what is
+  stored, when learning starts, the ε of each step, what is scored), then optionally whether
+  it is :func:`dqn_lessons.train.train`'s run draw for draw;
 * 03.4 the target-network / Double DQN target — against ``target_network_values``.
 
 Every check is deterministic: its networks, batches and runs are seeded.
@@ -16,19 +17,23 @@ Every check is deterministic: its networks, batches and runs are seeded.
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import inspect
 from dataclasses import replace
 
+import gymnasium as gym
 import numpy as np
 import torch
 
 from ..agent import DQNAgent, bootstrap_targets, target_network_values, torch_threads
 from ..config import PAPER_CONFIGS
 from ..envs import make_cartpole
+from ..exploration import EpsilonGreedy
 from ..memory import Batch
 from ..networks import QNetwork
 from ..train import train
-from . import Checker, call
+from . import Checker, call, describe_step_difference
 
 __all__ = [
     "check_dqn_target",
@@ -41,16 +46,21 @@ __all__ = [
 GAMMA = PAPER_CONFIGS["cl1"].gamma
 STATE_DIM, N_ACTIONS = 4, 2
 
-#: The short run the training-loop check compares with ``train``: a 40-step time limit so that
-#: random play reaches it (truncations happen), learning from 100 stored transitions, and a
-#: memory that keeps all 700 transitions of the run (so they can be compared one by one).
+#: The short run of the training-loop check: a 40-step time limit so that random play reaches
+#: it (truncations happen), a final reward of -1 (a terminal step pays something), learning
+#: from 100 stored transitions with batches of 32, ε decaying by 1% per learning step to 0.2
+#: (so that the floor is reached), and a memory that keeps all 700 transitions of the run.
 LOOP_CHECK_CONFIG = replace(
     PAPER_CONFIGS["cl1"],
-    seed=3,
+    seed=4,
     episodes=1000,
     max_steps=700,
     max_episode_steps=40,
+    final_reward=-1.0,
     learning_starts=100,
+    batch_size=32,
+    epsilon_decay=0.01,
+    epsilon_min=0.2,
     memory_size=1000,
 )
 
@@ -59,11 +69,12 @@ _NO_GRAD_HINT = (
     "`.detach()`), so that no gradient flows through y (a semi-gradient method)"
 )
 _TERMINATED_HINT = (
-    "did you forget the factor (1 − terminated)? After a terminal step nothing follows, so y = r"
+    "after a terminal step nothing follows: its target is the reward alone, the next state's "
+    "values must not count (a truncation, terminated = 0, still bootstraps)"
 )
 _NEXT_STATE_HINT = (
-    "the bootstrap values the NEXT state: max over Q(s′, ·) = network(batch.next_states), "
-    "not network(batch.states)"
+    "the bootstrap values the NEXT state: the best Q-value of s′ (the batch's next states), "
+    "not of the state the step started in"
 )
 
 
@@ -167,8 +178,8 @@ def _as_vector(check: Checker, label: str, value, size: int) -> np.ndarray:
         check.fail(
             label,
             f"expected a target of shape ({size},), one per transition, got shape {array.shape}",
-            "take the max over the actions (dim=1) and do not keep a trailing dimension "
-            "(`.max(dim=1).values`, not `.max(dim=1, keepdim=True)`)",
+            "take the max over the actions (one value per row) without keeping a trailing "
+            "dimension of size 1",
         )
     return array
 
@@ -227,7 +238,8 @@ def check_dqn_target(dqn_target) -> None:
                         rewards, next_max, terminated, GAMMA
                     ).numpy(),
                 },
-                "y = r + γ (1 − terminated) max_a′ Q(s′, a′), one value per transition",
+                "the target is the reward plus γ times the best Q-value of the next state "
+                "(nothing after a terminal step), one value per transition",
             )
             check.case(label, got, expected.astype(np.float64), hint=hint, atol=1e-5, rtol=1e-5)
     check.done()
@@ -253,11 +265,11 @@ def _mistaken_losses(online, batch: Batch, gamma: float) -> dict[str, float]:
                     (q_sa - bootstrap_targets(rewards, q_s.max(1).values, terminated, gamma)) ** 2
                 )
             ),
-            "the loss is over Q(s, a) of the action TAKEN, "
-            "`q.gather(1, actions.unsqueeze(1)).squeeze(1)`, not max_a Q(s, a)": float(
+            "the loss is over Q(s, a) of the action TAKEN in each transition (pick that "
+            "column of each row), not the largest Q-value of s": float(
                 torch.mean((q_s.max(1).values - y) ** 2)
             ),
-            "the loss is the MEAN of the squared errors (`torch.mean`), not their sum": float(
+            "the loss is the MEAN of the squared errors over the batch, not their sum": float(
                 torch.sum((q_sa - y) ** 2)
             ),
         }
@@ -295,38 +307,45 @@ def check_learn_step(learn_step) -> None:
         label = f"learning step {step}: {name}"
         mistakes = _mistaken_losses(reference.online, batch, config.gamma)
         expected_loss = reference.learn(batch)
+        before = copy.deepcopy(learner.online)
         got = call(check, label, learn_step, learner.online, learner.optimizer, batch, config.gamma)
         if isinstance(got, torch.Tensor):
             if got.numel() != 1:
                 check.fail(
                     label,
                     f"expected the loss as one number, got a tensor of shape {tuple(got.shape)}",
-                    "return `loss.item()` (the mean over the batch)",
+                    "return the loss as one plain number (the mean over the batch)",
                 )
             got = got.item()
         if not isinstance(got, (float, int, np.floating)):
             check.fail(
                 label,
                 f"expected the loss as a float, got {type(got).__name__}",
-                "return `loss.item()` after the optimiser step",
+                "return the loss as a plain Python float, after the optimiser step",
             )
         hint = _diagnose(
             np.asarray([got]),
             {h: np.asarray([v]) for h, v in mistakes.items()},
-            "loss = mean over the batch of (Q(s, a) − y)², y from exercise 03.1",
+            "the loss is the mean squared difference between Q(s, a) of the actions taken "
+            "and the targets of exercise 03.1",
         )
         check.case(f"{label} — the loss", float(got), expected_loss, hint=hint)
         gap = _max_weight_gap(learner.online, reference.online)
-        if step == 1:
+        if _max_weight_gap(learner.online, before) == 0.0:
             weight_hint = (
-                "the loss was right but the update was not: " + _NO_GRAD_HINT + "; then "
-                "`optimizer.zero_grad()`, `loss.backward()`, `optimizer.step()` — once each"
+                "your weights did not change: after back-propagating the loss, let the "
+                "optimiser take its step"
+            )
+        elif step == 1:
+            weight_hint = (
+                "the loss was right but the update was not: " + _NO_GRAD_HINT + "; then clear "
+                "the old gradients, back-propagate the loss and take one optimiser step, once "
+                "each"
             )
         else:
             weight_hint = (
-                "the first step was right, this one was not: did you call "
-                "`optimizer.zero_grad()` before `loss.backward()`? Without it the gradients of "
-                "the previous steps add up"
+                "the first step was right, this one was not: clear the gradients before "
+                "back-propagating; otherwise the gradients of the previous steps add up"
             )
         check.ok(
             f"{label} — the updated weights",
@@ -343,12 +362,131 @@ def check_learn_step(learn_step) -> None:
 # ----------------------------------------------------------------------------------------------
 
 _ORDER_HINT = (
-    "follow train's order exactly: rng = np.random.default_rng(config.seed); DQNAgent(…, rng) "
-    "(draws the weights' seed); ReplayMemory(…, seed=rng); env.reset(seed=child_seed(rng)) once; "
-    "then per step: ε = exploration.step(…) only once learning (len(memory) >= "
-    "config.learning_starts, tested BEFORE storing), agent.act, env.step, memory.add, and if "
-    "learning memory.sample + agent.learn; later resets take no seed"
+    "to be the same run as train, draw in train's order: one generator seeded with "
+    "config.seed; the agent made before the memory, which shares the generator; one seeded "
+    "reset, by child_seed, and later resets without a seed; ε from the schedule only while "
+    "learning"
 )
+_WATCHED_HINT = (
+    "build the environment with make_cartpole, the memory with ReplayMemory and the agent "
+    "with DQNAgent, as the lesson does: the check watches what goes through them"
+)
+
+
+class _Record:
+    """What the learner's loop did, as seen by the watched environment, memory and agent."""
+
+    def __init__(self) -> None:
+        self.transitions: list[tuple] = []  # (s, a, r, s2, terminated, truncated) per env step
+        self.resets = 0
+        self.adds: list[tuple] = []  # (s, a, r, s2, terminated, env steps so far)
+        self.acts: list[tuple] = []  # (state, epsilon, env steps so far)
+        self.samples: list[tuple] = []  # (batch_size, len(memory), env steps so far)
+        self.learns: list[int] = []  # env steps so far at each agent.learn
+        self.error: str = ""
+
+
+def _watched_classes(record: _Record):
+    """make_cartpole, ReplayMemory and DQNAgent that tell ``record`` what goes through them."""
+    from .. import agent as agent_module
+    from .. import envs as envs_module
+    from .. import memory as memory_module
+
+    real_make = envs_module.make_cartpole
+
+    class _WatchedEnv(gym.Wrapper):
+        def __init__(self, env):
+            super().__init__(env)
+            self._state, self._ended = None, True
+
+        def reset(self, **kwargs):
+            record.resets += 1
+            state, info = self.env.reset(**kwargs)
+            self._state, self._ended = np.array(state, copy=True), False
+            return state, info
+
+        def step(self, action):
+            if self._ended:
+                record.error = (
+                    "env.step() was called after the episode had ended (terminated or "
+                    "truncated) or before env.reset()"
+                )
+                raise RuntimeError(record.error + ": reset after every finished episode")
+            state, reward, terminated, truncated, info = self.env.step(action)
+            record.transitions.append(
+                (
+                    self._state,
+                    int(action),
+                    float(reward),
+                    np.array(state, copy=True),
+                    bool(terminated),
+                    bool(truncated),
+                )
+            )
+            self._state, self._ended = np.array(state, copy=True), bool(terminated or truncated)
+            return state, reward, terminated, truncated, info
+
+    def make_cartpole(*args, **kwargs):
+        return _WatchedEnv(real_make(*args, **kwargs))
+
+    class ReplayMemory(memory_module.ReplayMemory):
+        def add(self, state, action, reward, next_state, terminated) -> None:
+            record.adds.append(
+                (
+                    np.array(state, dtype=np.float32),
+                    int(action),
+                    float(reward),
+                    np.array(next_state, dtype=np.float32),
+                    float(terminated),
+                    len(record.transitions),
+                )
+            )
+            super().add(state, action, reward, next_state, terminated)
+
+        def sample(self, batch_size, state=None):
+            record.samples.append((int(batch_size), len(self), len(record.transitions)))
+            return super().sample(batch_size, state)
+
+    class DQNAgent(agent_module.DQNAgent):
+        def act(self, state, epsilon):
+            record.acts.append(
+                (np.array(state, copy=True), float(epsilon), len(record.transitions))
+            )
+            return super().act(state, epsilon)
+
+        def learn(self, batch):
+            record.learns.append(len(record.transitions))
+            return super().learn(batch)
+
+    return {
+        (envs_module, "make_cartpole"): make_cartpole,
+        (memory_module, "ReplayMemory"): ReplayMemory,
+        (agent_module, "DQNAgent"): DQNAgent,
+    }
+
+
+@contextlib.contextmanager
+def _watching(function, record: _Record):
+    """While the learner's ``function`` runs, its names make_cartpole, ReplayMemory and
+    DQNAgent (and the package modules' own) are the watched ones; restored afterwards."""
+    replacements = _watched_classes(record)
+    namespace = getattr(inspect.unwrap(function), "__globals__", {})
+    saved = []
+    for module, name in replacements:
+        original = getattr(module, name)
+        saved.append((vars(module), name, original))
+        if namespace.get(name) is original:
+            saved.append((namespace, name, original))
+    try:
+        for (module, name), watched in replacements.items():
+            original = getattr(module, name)
+            setattr(module, name, watched)
+            if namespace.get(name) is original:
+                namespace[name] = watched
+        yield
+    finally:
+        for space, name, original in saved:
+            space[name] = original
 
 
 def _stored(memory) -> dict[str, np.ndarray] | None:
@@ -365,86 +503,305 @@ def _stored(memory) -> dict[str, np.ndarray] | None:
     }
 
 
-def check_training_loop(run_dqn, config=None) -> None:
-    """Check exercise 03.3: ``run_dqn(config)`` is the loop of ``train``, draw for draw.
+def _check_env(check: Checker, label: str, record: _Record, config) -> None:
+    """The environment has the config's settings: its time limit and its final reward."""
+    run, longest = 0, 0
+    for *_, reward, _, terminated, truncated in record.transitions:
+        run += 1
+        longest = max(longest, run)
+        if terminated and reward != config.final_reward:
+            check.fail(
+                f"{label}: the environment",
+                f"a terminal step paid {reward:g}, config.final_reward is {config.final_reward:g}",
+                "make the environment with the config's time limit and final reward",
+            )
+        if terminated or truncated:
+            run = 0
+    check.ok(
+        f"{label}: the environment has config.max_episode_steps = {config.max_episode_steps}",
+        longest <= config.max_episode_steps,
+        f"an episode lasted {longest} steps",
+        "make the environment with the config's time limit (config.max_episode_steps)",
+    )
 
-    Runs the learner's loop and :func:`dqn_lessons.train.train` on the same short config
-    (:data:`LOOP_CHECK_CONFIG` unless one is given: a 40-step time limit, so random play is
-    truncated; a memory that keeps every transition) and compares the stored transitions one by
-    one, then the scores exactly.
 
-    Args:
-        run_dqn: the learner's function ``(config) -> (scores, memory)``.
-        config: the config of both runs (uniform memory, plain ε-greedy, ``train_every=1``,
-            every episode scored; the memory must hold ``max_steps`` transitions).
-
-    Raises:
-        CheckFailed: naming the first transition or episode that differs and the likely mistake
-            (a truncation stored as done, the seeds or the order of random draws, when learning
-            starts, counting an unfinished episode).
-    """
-    config = LOOP_CHECK_CONFIG if config is None else config
-    check = Checker("03.3", "the DQN training loop")
-    label = f"a seeded run of {config.max_steps} steps (time limit {config.max_episode_steps})"
-    with torch_threads(1):
-        got = call(check, label, run_dqn, config)
-    expected = train(config, progress=False)
-    if not (isinstance(got, tuple) and len(got) == 2):
-        check.fail(
-            label,
-            f"expected (scores, memory), got {type(got).__name__}",
-            "end the function with `return np.array(scores), memory`",
-        )
-    scores, memory = got
-    mine, theirs = _stored(memory), _stored(expected.memory)
-    if mine is None:
-        check.fail(
-            label,
-            f"the memory you returned is a {type(memory).__name__}",
-            "use the package's ReplayMemory(config.memory_size, 4, seed=rng)",
-        )
-    n = min(len(mine["states"]), len(theirs["states"]))
-    for t in range(n):
-        differs = [key for key in theirs if not np.array_equal(mine[key][t], theirs[key][t])]
-        if not differs:
-            continue
+def _check_stored(check: Checker, label: str, record: _Record) -> None:
+    """What is stored: each environment step once, in order, as (s, a, r, s′, terminated)."""
+    steps, adds = record.transitions, record.adds
+    for t, (step, add) in enumerate(zip(steps, adds, strict=False)):
+        s, a, r, s2, terminated, truncated = step
+        stored_s, stored_a, stored_r, stored_s2, stored_t, _ = add
         where = f"{label}: stored transition {t}"
-        if differs == ["terminated"] and theirs["terminated"][t] == 0.0:
+        if not np.array_equal(stored_s, np.float32(s)):
+            previous = steps[t - 1][0] if t else None
+            hint = (
+                "store the state the step started from, and continue from the state the env "
+                "returned: the state you stored is the one of the step before"
+                if previous is not None and np.array_equal(stored_s, np.float32(previous))
+                else "store the state the action was taken in (the one given to agent.act)"
+            )
+            check.fail(where, "the stored state is not the state this step started from", hint)
+        if not np.array_equal(stored_s2, np.float32(s2)):
             check.fail(
                 where,
-                "you stored terminated = 1 where train stored 0: this step ended the episode by "
-                "the time limit (truncated = True, terminated = False)",
-                "store `terminated`, not `terminated or truncated`: a truncation must bootstrap",
+                "the stored next state is not the state env.step returned",
+                "the transition's next state is what env.step returned for this action",
             )
-        hint = "the very first transition differs: " + _ORDER_HINT if t == 0 else _ORDER_HINT
-        if config.learning_starts <= t <= config.learning_starts + 1:
-            hint = (
-                "the first learning step differs: learning begins when the memory holds "
-                f"config.learning_starts transitions, tested before storing; {_ORDER_HINT}"
+        if stored_a != a or stored_r != np.float32(r):
+            check.fail(
+                where,
+                f"stored (action {stored_a}, reward {stored_r:g}), the env saw (action {a}, "
+                f"reward {r:g})",
+                "store the action you sent to env.step and the reward it returned",
             )
-        check.fail(where, f"differs from train's in {', '.join(differs)}", hint)
+        if stored_t != float(terminated):
+            if truncated and not terminated:
+                check.fail(
+                    where,
+                    "you stored terminated = 1 for a step that ended the episode by the time "
+                    "limit (truncated = True, terminated = False)",
+                    "store `terminated`, not `terminated or truncated`: a truncation must "
+                    "bootstrap",
+                )
+            check.fail(
+                where,
+                f"stored terminated = {stored_t:g}, the env returned terminated = {terminated}",
+                "store the `terminated` flag env.step returned",
+            )
     check.ok(
-        f"{label}: all {len(theirs['states'])} stored transitions equal train's",
-        len(mine["states"]) == len(theirs["states"]),
-        f"your memory holds {len(mine['states'])} transitions, train's {len(theirs['states'])}",
-        "take exactly config.max_steps environment steps, storing every transition once",
+        f"{label}: what is stored — every one of the {len(steps)} steps once, as "
+        "(s, a, r, s′, terminated)",
+        len(adds) == len(steps),
+        f"the env took {len(steps)} steps, the memory was given {len(adds)} transitions",
+        "store every transition once, right after its env.step",
     )
-    scores = np.asarray(scores)
+
+
+def _check_learning(check: Checker, label: str, record: _Record, config) -> None:
+    """When learning starts, how often, on what batch, with what ε."""
+    steps = len(record.transitions)
+    starts = config.learning_starts
+    expected_learns = max(0, steps - starts)
+    learns = record.learns
+    if not learns and expected_learns:
+        check.fail(
+            f"{label}: learning",
+            "agent.learn was never called",
+            "once the memory holds config.learning_starts transitions, every step samples a "
+            "batch from the memory and learns from it",
+        )
+    if learns:
+        first = learns[0]  # env steps taken when the first learn happened: starts or starts + 1
+        if first < starts:
+            check.fail(
+                f"{label}: when learning starts",
+                f"the first agent.learn came after {first} env steps, with the memory holding "
+                f"fewer than config.learning_starts = {starts} transitions",
+                "learn only once the memory holds config.learning_starts transitions",
+            )
+        if first > starts + 1:
+            check.fail(
+                f"{label}: when learning starts",
+                f"the first agent.learn came after {first} env steps; learning begins at step "
+                f"{starts + 1}, when the memory holds config.learning_starts = {starts} "
+                "transitions",
+                "learning has begun as soon as the memory holds config.learning_starts "
+                "transitions (tested before storing): not one step later",
+            )
+    check.ok(
+        f"{label}: when learning starts — one learning step per env step from step "
+        f"{starts + 1} on ({expected_learns} in all)",
+        len(learns) == expected_learns,
+        f"agent.learn was called {len(learns)} times, expected {expected_learns}",
+        "exactly one agent.learn per env step once learning has begun",
+    )
+    sizes = {size for size, _, _ in record.samples}
+    check.ok(
+        f"{label}: each learning step samples config.batch_size = {config.batch_size} "
+        "transitions from the memory",
+        len(record.samples) == len(learns) and sizes <= {config.batch_size},
+        f"memory.sample was called {len(record.samples)} times with batch sizes "
+        f"{sorted(sizes)}, for {len(learns)} learning steps",
+        "each learning step: memory.sample(config.batch_size), then agent.learn on that batch",
+    )
+    acts = record.acts
+    if len(acts) != steps:
+        check.fail(
+            f"{label}: acting",
+            f"agent.act was called {len(acts)} times for {steps} env steps",
+            "choose every action with agent.act(state, ε), once per step",
+        )
+    for t, ((state, _, _), step) in enumerate(zip(acts, record.transitions, strict=True)):
+        if not np.array_equal(np.float32(state), np.float32(step[0])):
+            check.fail(
+                f"{label}: acting at step {t}",
+                "agent.act was given another state than the one the env was in",
+                "act on the current state: the one the last env.step (or reset) returned",
+            )
+    exploration = EpsilonGreedy(config.epsilon_start, config.epsilon_min, config.epsilon_decay)
+    expected = np.array(
+        [1.0 if t < starts else exploration.step(0) for t in range(steps)], dtype=np.float64
+    )
+    got = np.array([epsilon for _, epsilon, _ in acts], dtype=np.float64)
+    if not np.allclose(got, expected, rtol=1e-12, atol=0):
+        before = not np.allclose(got[:starts], 1.0)
+        hint = (
+            "before learning has begun every action is random: ε = 1, and the schedule is not "
+            "touched (it starts with the first learning step)"
+            if before
+            else "from the first learning step, ε is the schedule's value for that step, one "
+            "schedule step per learning step, with the config's start, minimum and decay"
+        )
+        check.fail(
+            f"{label}: the ε of each step",
+            describe_step_difference(got, expected, rtol=1e-12, atol=0),
+            hint,
+        )
+    check.passed.append(f"{label}: the ε of each step (1 before learning, then the schedule)")
+
+
+def _check_scores(check: Checker, label: str, record: _Record, scores) -> None:
+    """What is scored: the length of every episode that ended, not the one cut short."""
+    lengths, run = [], 0
+    for *_, terminated, truncated in record.transitions:
+        run += 1
+        if terminated or truncated:
+            lengths.append(run)
+            run = 0
+    expected = np.array(lengths, dtype=np.float64)
+    try:
+        got = np.asarray(scores, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        check.fail(f"{label}: the scores", f"expected an array of scores, got {scores!r}")
     hint = "append the score (the episode's length) once per finished episode"
-    if len(scores) == len(expected.scores) + 1:
+    if got.size == expected.size + 1 and np.array_equal(got[:-1], expected):
         hint = (
             "an episode cut short by config.max_steps is not a finished episode: do not "
             "append its score"
         )
-    check.case(
-        f"{label}: the scores",
-        scores.astype(np.float64),
-        expected.scores.astype(np.float64),
-        hint=hint,
-        atol=0,
-        rtol=0,
+    elif got.size == expected.size and np.array_equal(got, np.cumsum(expected)):
+        hint = "a score is the length of ONE episode: count its steps from 0 at each reset"
+    if got.shape != expected.shape:
+        check.fail(
+            f"{label}: what is scored",
+            f"expected {expected.size} scores (one per episode that ended), got {got.size}",
+            hint,
+        )
+    if not np.array_equal(got, expected):
+        check.fail(
+            f"{label}: what is scored",
+            describe_step_difference(got, expected, atol=0, rtol=0, name="episode"),
+            hint,
+        )
+    check.passed.append(
+        f"{label}: what is scored — the length of each of the {got.size} episodes that ended"
     )
+
+
+def check_training_loop(run_dqn, config=None) -> None:
+    """Check exercise 03.3: ``run_dqn(config)`` behaves as the loop of ``train``.
+
+    The learner's loop runs with a watched environment, memory and agent (``make_cartpole``,
+    ``ReplayMemory`` and ``DQNAgent`` record what goes through them), on :data:`LOOP_CHECK_CONFIG`
+    unless a config is given, then on a copy that stops after 5 episodes. Any correct loop
+    passes, whatever the order of its random draws:
+
+    * what is stored: every env step once, in order, as ``(s, a, r, s′, terminated)`` — a
+      time-limit truncation stored as not terminated, the terminal reward as the env paid it;
+    * when learning starts: one ``memory.sample(config.batch_size)`` and one ``agent.learn``
+      per step from the step at which the memory holds ``config.learning_starts`` transitions
+      (tested before storing); ε = 1 before, then the ``EpsilonGreedy`` schedule, one step per
+      learning step; every action from ``agent.act`` on the current state;
+    * what is scored: the length of each episode that ended (by either flag), not the one
+      ``max_steps`` cut short; the run stops after ``config.episodes`` episodes or
+      ``config.max_steps`` steps.
+
+    Then, as an optional extra line that never fails the check, whether the run is also
+    ``train(config)``'s draw for draw (the same stored transitions and scores).
+
+    Args:
+        run_dqn: the learner's function ``(config) -> (scores, memory)``.
+        config: the config of the runs (uniform memory, plain ε-greedy, ``train_every=1``,
+            every episode scored; the memory must hold ``max_steps`` transitions).
+
+    Raises:
+        CheckFailed: naming the run, the first transition, step or episode that differs and
+            the likely mistake (a truncation stored as done, the state not advanced, when
+            learning starts, ε before learning, counting an unfinished episode, …).
+    """
+    config = LOOP_CHECK_CONFIG if config is None else config
+    check = Checker("03.3", "the DQN training loop")
+    runs = [
+        (
+            f"a run of {config.max_steps} steps (time limit {config.max_episode_steps}, final "
+            f"reward {config.final_reward:g})",
+            config,
+        ),
+        ("a run stopped after 5 episodes", replace(config, episodes=5, seed=config.seed + 1)),
+    ]
+    first_got = None
+    for label, run_config in runs:
+        record = _Record()
+        with _watching(run_dqn, record), torch_threads(1):
+            got = call(check, label, run_dqn, run_config)
+        if first_got is None:
+            first_got = got
+        if not (isinstance(got, tuple) and len(got) == 2):
+            check.fail(
+                label,
+                f"expected (scores, memory), got {type(got).__name__}",
+                "return the scores (an array) and the memory, in that order",
+            )
+        if not record.transitions:
+            check.fail(label, "the watched environment took no step", _WATCHED_HINT)
+        if record.adds == [] or record.acts == []:
+            check.fail(label, "the watched memory or agent saw nothing", _WATCHED_HINT)
+        n_episodes = sum(1 for *_, term, trunc in record.transitions if term or trunc)
+        if run_config.episodes < 1000:
+            check.ok(
+                f"{label}: the run stops after config.episodes = {run_config.episodes} episodes",
+                n_episodes == run_config.episodes,
+                f"the env saw {n_episodes} episodes end",
+                "stop once config.episodes episodes have finished (or config.max_steps steps)",
+            )
+        else:
+            check.ok(
+                f"{label}: the run stops after config.max_steps = {run_config.max_steps} steps",
+                len(record.transitions) == run_config.max_steps,
+                f"the env took {len(record.transitions)} steps",
+                "take exactly config.max_steps env steps (the episodes are not all finished)",
+            )
+        _check_env(check, label, record, run_config)
+        _check_stored(check, label, record)
+        _check_learning(check, label, record, run_config)
+        _check_scores(check, label, record, got[0])
+    _same_as_train(check, first_got, config)
     check.done()
+
+
+def _same_as_train(check: Checker, got, config) -> None:
+    """The optional line: is the first run also train's, draw for draw?"""
+    expected = train(config, progress=False)
+    mine, theirs = _stored(got[1]), _stored(expected.memory)
+    text = "(optional) draw for draw the same run as train(config)"
+    if mine is None:
+        check.note(f"{text}: not compared, the memory returned is not a ReplayMemory")
+        return
+    n = min(len(mine["states"]), len(theirs["states"]))
+    for t in range(n):
+        if any(not np.array_equal(mine[key][t], theirs[key][t]) for key in theirs):
+            check.note(
+                f"{text}: no, the stored transitions first differ at {t} — fine for this "
+                f"exercise; {_ORDER_HINT}"
+            )
+            return
+    scores = np.asarray(got[0], dtype=np.float64)
+    if len(mine["states"]) != len(theirs["states"]) or not np.array_equal(
+        scores, expected.scores.astype(np.float64)
+    ):
+        check.note(f"{text}: no, the scores differ — {_ORDER_HINT}")
+        return
+    check.passed.append(text)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -513,8 +870,8 @@ def check_target_network_target(target_network_target) -> None:
                 ] = y["reversed double"]
             else:
                 variants[
-                    "with double=False the TARGET network values s′: max over "
-                    "target(next_states), not online(next_states)"
+                    "with double=False the TARGET network values s′: the best Q-value of the "
+                    "target network θ⁻, not of the online network"
                 ] = y["online max"]
                 variants[
                     "with double=False it is the plain target-network target, max_a′ "
