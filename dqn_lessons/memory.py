@@ -427,11 +427,6 @@ class QuantileMemory:
         """(len, d) float32: the stored states s, in storage order (a copy)."""
         return self._storage.states[: self._size].copy()
 
-    @property
-    def sorted_slots(self) -> np.ndarray:
-        """(d, len) int64: row f lists the stored slots in ascending order of feature f (a copy)."""
-        return self._sorted_slots[:, : self._size].copy()
-
     def add(self, state, action, reward, next_state, terminated) -> None:
         """Store one transition (see :meth:`ReplayMemory.add`) and update the sorted orders."""
         transition = _check_transition(

@@ -302,7 +302,7 @@ def test_quantile_incremental_order_equals_a_fresh_sort(capacity, values, binnin
         memory.add([v, -0.5 * v + (i % 2)], 0, float(i), [0.0, 0.0], False)
         n = len(memory)
         stored = memory._storage.states[:n]
-        order = memory.sorted_slots
+        order = memory._sorted_slots[:, :n]  # row f: the stored slots by ascending feature f
         assert order.shape == (2, n)
         for feature in range(2):
             assert sorted(order[feature].tolist()) == list(range(n))  # a permutation of slots
