@@ -55,6 +55,7 @@ __all__ = [
     "POWER",
     "Verdict",
     "FAMILIES",
+    "FOLLOW_UP_FAMILY",
     "Family",
     "PAPER_FAMILIES",
     "TABLE1_MARGIN",
@@ -64,10 +65,12 @@ __all__ = [
     "decide_family",
     "decide_pairs",
     "detectable_difference",
+    "family_summary",
     "holm",
     "permutation_p_value",
     "planned_verdicts",
     "seed_scores_of",
+    "verdicts_of_rows",
 ]
 
 ALPHA = 0.05
@@ -178,6 +181,11 @@ def detectable_difference(
     return float(z * math.sqrt(std_variant**2 / n_variant + std_baseline**2 / n_baseline))
 
 
+def _p(value: float) -> str:
+    """``"p = 0.022"``, or ``"p < 0.001"`` below that (never a bare 0.000)."""
+    return "p < 0.001" if value < 0.0005 else f"p = {value:.3f}"
+
+
 @dataclass(frozen=True)
 class Verdict:
     """One comparison decided by :func:`decide_family`, with what supports it."""
@@ -241,12 +249,12 @@ class Verdict:
         spec = f"+.{digits}f"
         fmt = lambda ci: f"[{ci[0]:{spec}}, {ci[1]:{spec}}]"  # noqa: E731
         corrected = (
-            f", Holm over {self.family_size}: {self.p_adjusted:.3f}" if self.family_size > 1 else ""
+            f", Holm over {self.family_size}: {_p(self.p_adjusted)}" if self.family_size > 1 else ""
         )
         text = (
             f"{self.variant} − {self.baseline} = {self.difference:{spec}} "
             f"(BCa {fmt(self.ci_bca)}, percentile {fmt(self.ci_percentile)}; "
-            f"{self.n_variant} vs {self.n_baseline} seeds); permutation p = {self.p_value:.3f}"
+            f"{self.n_variant} vs {self.n_baseline} seeds); permutation {_p(self.p_value)}"
             f"{corrected} → {self.label()}"
         )
         if not self.intervals_agree:
@@ -448,23 +456,34 @@ PAPER_FAMILIES: tuple[Family, ...] = (
 TASKS = ("acrobot", "mountaincar", "lunarlander")
 _TASK_MEMORIES = ("quant", "norm4", "norm8", "rec4", "rec8", "norm8_std", "per")
 
-TASK_FAMILIES: tuple[Family, ...] = tuple(
-    Family(task, _against(f"{task}_uniform", [f"{task}_{m}" for m in _TASK_MEMORIES]), None)
-    for task in TASKS
-) + (
+FOLLOW_UP_FAMILY = Family(
+    "LunarLander's learning-rate follow-up",
+    (
+        ("lunarlander_per_lr4", "lunarlander_per"),
+        ("lunarlander_per_lr4", "lunarlander_uniform_lr4"),
+        ("lunarlander_uniform_lr4", "lunarlander_uniform"),
+        ("lunarlander_per_lr4", "lunarlander_uniform"),
+    ),
+    None,
+)
+"""The follow-up's four questions: did a quarter of the rate help prioritized replay, is it
+still worse than uniform at that rate, what the rate does to uniform (the control), and each
+memory at its own rate."""
+
+TASK_FAMILIES: tuple[Family, ...] = (
+    *(
+        Family(task, _against(f"{task}_uniform", [f"{task}_{m}" for m in _TASK_MEMORIES]), None)
+        for task in TASKS
+    ),
     Family(
-        "LunarLander's learning-rate follow-up",
-        (
-            ("lunarlander_per_lr4", "lunarlander_per"),
-            ("lunarlander_per_lr4", "lunarlander_uniform_lr4"),
-            ("lunarlander_uniform_lr4", "lunarlander_uniform"),
-            ("lunarlander_per_lr4", "lunarlander_uniform"),
-        ),
+        "standardised against raw distances",
+        tuple((f"{task}_norm8_std", f"{task}_norm8") for task in TASKS),
         None,
     ),
+    FOLLOW_UP_FAMILY,
 )
-"""Lesson 10's families: each task's seven memories against its uniform memory, and the four
-questions of the learning-rate follow-up."""
+"""Lesson 10's families: each task's seven memories against its uniform memory, norm8 with
+standardised distances against norm8 on each task, and the follow-up's four questions."""
 
 FAMILIES: tuple[Family, ...] = PAPER_FAMILIES + TASK_FAMILIES
 """Every planned family. A comparison belongs to one family only (tested), so it has one
@@ -544,3 +563,54 @@ def planned_verdicts(
 def seed_scores_of(results) -> dict[str, dict[int, float]]:
     """``{config: {seed: run score}}`` of a :class:`dqn_lessons.experiments.Results`."""
     return {name: {run.seed: run.score for run in runs} for name, runs in results.items()}
+
+
+def verdicts_of_rows(rows) -> Verdicts:
+    """The verdicts of every comparison in rows of :func:`dqn_lessons.stats.summarise`.
+
+    Planned comparisons are decided in their families (over the rows' configs: give it every
+    config's row, as :func:`planned_verdicts` says); the rows' other comparisons with their
+    baseline form one more family, ``"unplanned"``, without a margin.
+
+    >>> from dqn_lessons.stats import summarise
+    >>> rows = summarise({"cl1": [230.0, 240.0, 250.0, 245.0],
+    ...                   "rec4": [180.0, 190.0, 185.0, 175.0]}, n_resamples=500)
+    >>> verdicts_of_rows(rows).of("rec4", "cl1").outcome
+    'worse'
+    """
+    rows = list(rows)
+    scores = {row.config: list(row.scores) for row in rows}
+    decided = planned_verdicts(scores)
+    rest = [
+        (row.config, row.baseline)
+        for row in rows
+        if row.baseline is not None
+        and row.config != row.baseline
+        and (row.config, row.baseline) not in decided
+        and row.n >= 2
+        and len(scores.get(row.baseline, ())) >= 2
+    ]
+    if rest:
+        family = decide_pairs(scores, rest)
+        decided.families["unplanned"] = family
+        decided.update({(v.variant, v.baseline): v for v in family})
+    return decided
+
+
+def family_summary(verdicts: Sequence[Verdict]) -> str:
+    """One line: which variants of a family got which outcome, in :data:`OUTCOMES` order.
+
+    >>> v = decide_family({"cl1": [1.0, 2.0, 3.0, 4.0], "a": [9.0, 10.0, 11.0, 12.0]}, "cl1")
+    >>> family_summary(v)
+    'better: a'
+    """
+    parts = []
+    for outcome in OUTCOMES:
+        names = [
+            v.variant if v.baseline == verdicts[0].baseline else f"{v.variant} vs {v.baseline}"
+            for v in verdicts
+            if v.outcome == outcome
+        ]
+        if names:
+            parts.append(f"{outcome}: {', '.join(names)}")
+    return "; ".join(parts)
