@@ -7,7 +7,7 @@ oldest) and returns a :class:`Batch` of numpy arrays from ``sample``. They diffe
 
 ``ReplayMemory`` (lesson 03)
     Uniform sampling, as in the plain DQN of the paper (§III-A). Cheap, but when the memory
-    fills with similar, low-diversity experiences (§III-C), rare states are almost never drawn.
+    fills with similar, low-diversity experiences (§III-A), rare states are almost never drawn.
 
 ``QuantileMemory`` (lesson 05)
     The paper's "quantiles sampling" (§III-D): the batch is split across the state features
@@ -17,6 +17,8 @@ oldest) and returns a :class:`Batch` of numpy arrays from ``sample``. They diffe
     stored values, which never fails. ``binning="width"`` reproduces the paper's public code:
     equal-*width* bins, which come out empty on low-diversity memories (the failure the paper
     reports in §III-D); the empty bins are refilled uniformly and counted.
+    ``binning="width_fallback"`` does what the code did then: a feature with an empty bin
+    draws its whole share uniformly (config ``quant_width``).
 
 ``ClusterMemory`` (lessons 06-07)
     The paper's "clusters sampling" (§III-E, Fig. 4): ``n_clusters`` small ring buffers. The
@@ -616,7 +618,11 @@ def _normalised_weights(d: np.ndarray) -> np.ndarray:
 
 
 def reciprocal_weights(distances) -> np.ndarray:
-    """The paper's reciprocal weights (§III-F): ``w_c = (1 / d_c) / sum_c' (1 / d_c')``.
+    """The reciprocal weights (§III-F) as the paper's code computes them:
+    ``w_c = (1 / d_c) / sum_c' (1 / d_c')``.
+
+    The text's formula divides ``1 / d_c`` by ``sum_c' d_c'`` instead, which does not sum to 1;
+    the code normalises by the sum of the reciprocals, and so does the course.
 
     Strongly favours the nearest centre (the bias the paper discusses). A centre at distance 0
     takes all the weight (shared equally among all zero-distance centres), never NaN or inf.

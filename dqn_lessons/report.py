@@ -13,15 +13,23 @@ import matplotlib
 
 from .experiments import Results
 from .plots import paper
+from .plots.reproduction import median_run
 from .stats import COLLAPSED, COLLAPSED_NOTE, format_table, summarise
+from .verdicts import (
+    FRESH_SEEDS_FROM,
+    PAPER_FAMILIES,
+    family_summary,
+    planned_verdicts,
+    seed_scores_of,
+)
 
 __all__ = ["write_report", "FIGURES"]
 
 PAPER_ORDER = ("cl1", "modE", "quant", "rec4", "rec8", "norm4", "norm8")
 FIGURES = {
     "fig5_average_scores.png": "Fig. 5: average score per configuration, with 95 % CIs",
-    "fig6_running_average.png": "Fig. 6: running average through the scored episodes",
-    "fig7_8_overview.png": "Fig. 7/8: one run of cl1 and of norm8, episode by episode",
+    "fig6_running_average.png": "Fig. 6: cumulative average score through the scored episodes",
+    "fig7_8_overview.png": "Fig. 7/8: the median run of cl1 and of norm8, episode by episode",
     "fig9_modE_quant.png": "Fig. 9: modified ε-greedy and quantile sampling against cl1",
     "differences.png": "each variant minus cl1, and the probability of improvement",
 }
@@ -78,6 +86,8 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
     incomplete = [f"{r.name}/{r.seed}" for rs in results.values() for r in rs if not r.complete]
     if incomplete:
         lines.append(f"Runs stopped by the step cap before 1000 scored episodes: {incomplete}")
+        lines.append("")
+    lines += verdict_lines(results)
     (out_dir / "table.md").write_text("\n".join(lines))
 
     with matplotlib.rc_context({"figure.dpi": 100}):
@@ -87,13 +97,19 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
             ),
             # Fig. 6 stays readable with Table 1's configs (when present) only
             "fig6_running_average.png": paper.plot_running_average(
-                {name: results.scored()[name] for name in paper_order}, order=paper_order
+                {name: results.scored()[name] for name in paper_order},
+                window=None,
+                order=paper_order,
             ),
             "differences.png": paper.plot_differences(rows, baseline=baseline),
         }
         if {"cl1", "norm8"} <= results.keys():
+            # the median run of each (a seed's luck shown as typical, not the best or worst)
+            typical = [median_run(results[name]) for name in ("cl1", "norm8")]
             figures["fig7_8_overview.png"] = paper.plot_overviews(
-                results["cl1"][0].scored, results["norm8"][0].scored
+                typical[0].scored,
+                typical[1].scored,
+                labels=tuple(f"{run.name}, seed {run.seed} (its median run)" for run in typical),
             )
         if {"cl1", "modE", "quant"} <= results.keys():
             figures["fig9_modE_quant.png"] = paper.plot_modE_quant(
@@ -103,3 +119,37 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
             figure.savefig(out_dir / name, bbox_inches="tight")
             matplotlib.pyplot.close(figure)
     return "\n".join(lines)
+
+
+def verdict_lines(results: Results) -> list[str]:
+    """The report's verdicts: every planned CartPole family (:data:`PAPER_FAMILIES`) by the one
+    rule over all seeds, then Table 1's family on the fresh seeds alone (the plan's check)."""
+    seed_scores = seed_scores_of(results)
+    lines = [
+        "## Verdicts",
+        "",
+        "By the one rule of `dqn_lessons/verdicts.py` (results/paper/ANALYSIS_PLAN.md): a "
+        "two-sided permutation test of the difference in means, Holm's correction within each "
+        'family (α = 0.05), "no better" when the upper end of both 95 % intervals (BCa and '
+        "percentile) is below the margin of 20 steps.",
+        "",
+    ]
+    decided = planned_verdicts(seed_scores, families=PAPER_FAMILIES)
+    for family, verdicts in decided.families.items():
+        lines += [f"**{family}** — {family_summary(verdicts)}", ""]
+        lines += [f"- {verdict.sentence()}" for verdict in verdicts]
+        lines.append("")
+    fresh_scores = {
+        name: by_seed
+        for name, by_seed in seed_scores.items()
+        if sum(seed >= FRESH_SEEDS_FROM for seed in by_seed) >= 2
+    }
+    fresh = planned_verdicts(fresh_scores, families=PAPER_FAMILIES[:1], fresh_only=True)
+    if fresh.families:
+        lines += [f"**Table 1 on the fresh seeds alone ({FRESH_SEEDS_FROM} on)**", ""]
+        for verdict in fresh.families["Table 1"]:
+            full = decided.of(verdict.variant, verdict.baseline)
+            agrees = "" if full is None or full.outcome == verdict.outcome else " — DIFFERS"
+            lines.append(f"- {verdict.sentence()}{agrees}")
+        lines.append("")
+    return lines

@@ -34,6 +34,7 @@ from .config import BEYOND_MEMORIES, SLOW_PER_CONFIGS, SLOW_PER_FACTOR, ZOO_SOUR
 from .envs import make_env
 from .seeding import as_generator, child_seed
 from .stats import COLLAPSED, COLLAPSED_NOTE, Row, format_table, summarise
+from .verdicts import TASK_FAMILIES, family_summary, planned_verdicts, seed_scores_of
 
 __all__ = [
     "TASKS",
@@ -42,6 +43,7 @@ __all__ = [
     "random_policy_score",
     "split_name",
     "summarise_tasks",
+    "task_verdict_lines",
     "write_follow_up_report",
     "write_tasks_report",
 ]
@@ -212,12 +214,35 @@ def write_tasks_report(results, out_dir: str | os.PathLike) -> str:
     ]
     for task, rows in tables.items():
         lines += _task_section(task, rows)
+    lines += task_verdict_lines(results)
     text = _write_table(lines, out_dir)
+    verdicts = planned_verdicts(seed_scores_of(results), families=TASK_FAMILIES)
     with matplotlib.rc_context({"figure.dpi": 100}):
-        figure = plot_task_summary(summarise_tasks(scores, normalised=True))
+        figure = plot_task_summary(summarise_tasks(scores, normalised=True), verdicts=verdicts)
         figure.savefig(out_dir / "summary.png", bbox_inches="tight")
         plt.close(figure)
     return text
+
+
+def task_verdict_lines(results, follow_up=None) -> list[str]:
+    """The verdicts of lesson 10's planned families (:data:`dqn_lessons.verdicts.TASK_FAMILIES`)
+    over ``results`` (and the follow-up's runs, when given), as Markdown lines: a heading per
+    family, one sentence per comparison."""
+    runs = {**results, **(follow_up or {})}
+    decided = planned_verdicts(seed_scores_of(runs), families=TASK_FAMILIES)
+    lines = [
+        "## Verdicts",
+        "",
+        "By the one rule of `dqn_lessons/verdicts.py` (results/paper/ANALYSIS_PLAN.md, "
+        '"Lesson 10"): a two-sided permutation test of the difference in means, Holm\'s '
+        "correction within each family (α = 0.05).",
+        "",
+    ]
+    for family, verdicts in decided.families.items():
+        lines += [f"**{family}** — {family_summary(verdicts)}", ""]
+        lines += [f"- {verdict.sentence()}" for verdict in verdicts]
+        lines.append("")
+    return lines
 
 
 def write_follow_up_report(results, out_dir: str | os.PathLike) -> str:

@@ -9,7 +9,6 @@ import pytest
 
 from dqn_lessons.memory import SumTree
 from dqn_lessons.plots.beyond import (
-    common_seeds,
     max_bias,
     plot_multiagent,
     plot_overestimation,
@@ -78,31 +77,11 @@ def test_plot_multiagent():
         plot_multiagent(scores, {"private": coverage["private"]})
 
 
-def test_common_seeds_and_section_results(tmp_path):
+def test_section_results_reads_shipped_runs_without_running(tmp_path):
     runs = {
         "a": [SimpleNamespace(seed=s) for s in range(5)],
         "b": [SimpleNamespace(seed=s) for s in (1, 3)],
     }
-    kept = common_seeds(runs, ["a", "b"])
-    assert [r.seed for r in kept["a"]] == [1, 3]
-    with pytest.raises(ValueError, match="names"):
-        common_seeds(runs, ["a", "c"])
     chosen, source = section_results(runs, ["a", "b"], tmp_path)
     assert source == "shipped" and chosen["b"] == runs["b"]
     assert not list(tmp_path.iterdir())  # nothing was run
-
-
-def test_describe_difference_verdicts():
-    from dqn_lessons.plots.beyond import describe_difference
-    from dqn_lessons.stats import summarise
-
-    rows = summarise(
-        {"cl1": [230, 250, 240], "up": [300, 310, 305], "same": [228, 252, 241], "one": [250]},
-        n_resamples=500,
-    )
-    by = {row.config: row for row in rows}
-    assert "higher than cl1" in describe_difference(by["up"], 3)
-    assert "cannot tell" in describe_difference(by["same"])
-    assert "no verdict" in describe_difference(by["one"])
-    with pytest.raises(ValueError, match="baseline"):
-        describe_difference(by["cl1"])

@@ -15,6 +15,7 @@ from dqn_lessons.config import zoo_config
 from dqn_lessons.plots import lesson10
 from dqn_lessons.stats import summarise
 from dqn_lessons.tasks import TASKS
+from dqn_lessons.verdicts import planned_verdicts, verdicts_of_rows
 
 
 @pytest.fixture(autouse=True)
@@ -123,24 +124,26 @@ def rows_for(scores, baseline="a_uniform"):
     return summarise(scores, baseline=baseline, n_resamples=500, seed=0)
 
 
-def test_memory_verdicts_follow_the_intervals():
+def test_memory_verdicts_print_the_one_rules_verdicts_with_their_support():
     rows = rows_for(
         {
-            "a_uniform": [-100.0, -90.0, -95.0, -92.0],
-            "a_per": [-80.0, -70.0, -75.0, -72.0],
-            "a_quant": [-101.0, -85.0, -97.0, -90.0],
+            "a_uniform": [-100.0, -90.0, -95.0, -92.0, -98.0, -91.0, -94.0, -96.0],
+            "a_per": [-80.0, -70.0, -75.0, -72.0, -78.0, -71.0, -74.0, -76.0],
+            "a_quant": [-101.0, -85.0, -97.0, -90.0, -99.0, -88.0, -93.0, -95.0],
         }
     )
+    verdicts = verdicts_of_rows(rows)
     higher, unclear = lesson10.memory_verdicts(rows)
-    assert higher.startswith("a_per − a_uniform = +20.0") and "higher than a_uniform" in higher
-    assert "IQM -73.5 against -93.5" in higher and ": above 0.5" in higher
-    assert "cannot tell" in unclear and "includes 0.5" in unclear
+    assert higher.startswith(verdicts.of("a_per", "a_uniform").sentence())
+    assert "→ better" in higher and "IQM -74.2 against -94.2" in higher
+    assert unclear.startswith(verdicts.of("a_quant", "a_uniform").sentence())
+    assert "→ cannot tell" in unclear and "Holm over 2" in unclear
 
 
-def test_memory_verdicts_without_an_interval_say_so():
+def test_memory_verdicts_without_two_runs_say_so():
     rows = rows_for({"a_uniform": [-100.0, -90.0], "a_per": [-80.0]})
     [line] = lesson10.memory_verdicts(rows)
-    assert "too few runs for an interval" in line
+    assert "too few runs, no verdict" in line
 
 
 SCORES = {
@@ -350,34 +353,39 @@ def test_score_strip_draws_each_row_and_its_difference(fast_random_scores):
         lesson10.plot_score_strip(rows, "cartpole", "x")
 
 
+def spread(centre: float) -> list[float]:
+    return [centre + d for d in (-6.0, -3.0, -1.0, 0.0, 1.0, 2.0, 3.0, 5.0)]
+
+
 @pytest.mark.parametrize(
     "per_lr4, says",
     [
-        ([95.0, 100.0, 105.0, 98.0], "is a verdict on its step size"),  # rescued, like uniform
-        ([140.0, 150.0, 145.0, 160.0], "prioritized replay even scores higher: "),
-        ([-150.0, -140.0, -160.0, -145.0], "does not close the gap"),  # helped, still worse
-        ([-450.0, -500.0, -480.0, -470.0], "does not explain prioritized replay's loss"),
+        (100.0, "the loss is consistent with a step too large"),  # rescued, like uniform
+        (160.0, "prioritized replay scores higher: "),
+        (-150.0, "does not close the gap"),  # helped, still worse
+        (-455.0, "does not explain prioritized replay's loss"),
     ],
 )
-def test_step_size_reading_follows_the_three_intervals(per_lr4, says):
+def test_step_size_reading_follows_the_four_verdicts(per_lr4, says):
     scores = {
-        "lunarlander_uniform": [100.0, 110.0, 90.0, 105.0],
-        "lunarlander_per": [-400.0, -500.0, -450.0, -480.0],
-        "lunarlander_uniform_lr4": [100.0, 95.0, 105.0, 102.0],
-        "lunarlander_per_lr4": per_lr4,
+        "lunarlander_uniform": spread(100.0),
+        "lunarlander_per": spread(-450.0),
+        "lunarlander_uniform_lr4": spread(101.0),
+        "lunarlander_per_lr4": spread(per_lr4),
     }
-    text = lesson10.step_size_reading(scores, n_resamples=500)
+    verdicts = planned_verdicts(scores, n_resamples=500)
+    assert len(verdicts.families["LunarLander's learning-rate follow-up"]) == 4
+    text = lesson10.step_size_reading(verdicts)
     assert says in text
-    if says == "is a verdict on its step size":  # each memory at its own step: alike
+    if says.startswith("the loss is consistent"):  # each memory at its own step: alike
         assert "the seeds cannot tell them apart: " in text
+        assert "not that the step is its only cause" in text
     assert "(the control)" in text and "changed the uniform memory's mean" in text
 
 
-def test_step_size_reading_needs_all_four_configs():
-    with pytest.raises(ValueError, match="missing \\['lunarlander_per_lr4'\\]"):
-        lesson10.step_size_reading(
-            {
-                n: [1.0, 2.0]
-                for n in ("lunarlander_uniform", "lunarlander_per", "lunarlander_uniform_lr4")
-            }  # fmt: skip
-        )
+def test_step_size_reading_needs_all_four_comparisons():
+    scores = {
+        n: [1.0, 2.0] for n in ("lunarlander_uniform", "lunarlander_per", "lunarlander_uniform_lr4")
+    }
+    with pytest.raises(ValueError, match="missing"):
+        lesson10.step_size_reading(planned_verdicts(scores, n_resamples=200))

@@ -20,7 +20,6 @@ from dqn_lessons.plots.reproduction import (
     DOES_NOT_HOLD,
     HOLDS,
     NOT_TESTED,
-    compare,
     compare_view,
     format_claims,
     format_costs,
@@ -35,7 +34,7 @@ from dqn_lessons.plots.reproduction import (
     run_costs,
     table1_rows,
 )
-from dqn_lessons.stats import summarise
+from dqn_lessons.verdicts import planned_verdicts
 
 RESAMPLES = 500
 
@@ -46,112 +45,76 @@ def close_figures():
     plt.close("all")
 
 
-def rows_for(levels: dict[str, float], spread: float = 3.0, n: int = 8, seed: int = 0):
-    """Rows of summarise for configs whose run scores sit around ``levels``."""
+def scores_for(levels: dict[str, float], spread: float = 3.0, n: int = 8, seed: int = 0):
+    """Run scores for configs whose runs sit around ``levels``."""
     rng = np.random.default_rng(seed)
-    scores = {name: level + spread * rng.standard_normal(n) for name, level in levels.items()}
-    return summarise(scores, baseline="cl1", n_resamples=RESAMPLES)
+    return {name: level + spread * rng.standard_normal(n) for name, level in levels.items()}
 
 
-def verdicts(rows) -> list[str]:
-    return [claim.verdict for claim in paper_claims(rows, n_resamples=RESAMPLES)]
+def claims_for(scores) -> list:
+    return paper_claims(planned_verdicts(scores, n_resamples=RESAMPLES))
 
+
+def verdicts(scores) -> list[str]:
+    return [claim.verdict for claim in claims_for(scores)]
+
+
+TABLE1 = ("cl1", "modE", "quant", "rec4", "rec8", "norm4", "norm8")
 
 # --------------------------------------------------------------------------- claims
 
 
 def test_every_claim_holds_when_the_paper_is_right_by_a_wide_margin():
-    rows = rows_for(
-        {
-            "cl1": 240,
-            "modE": 200,
-            "quant": 210,
-            "rec4": 200,
-            "rec8": 270,
-            "norm4": 265,
-            "norm8": 320,
-        }
-    )
-    assert verdicts(rows) == [HOLDS] * 4
+    levels = [240, 200, 210, 200, 270, 265, 320]
+    assert verdicts(scores_for(dict(zip(TABLE1, levels, strict=True)))) == [HOLDS] * 4
 
 
 def test_every_claim_fails_when_the_data_say_the_opposite():
-    rows = rows_for(
-        {
-            "cl1": 240,
-            "modE": 300,
-            "quant": 290,
-            "rec4": 300,
-            "rec8": 200,
-            "norm4": 260,
-            "norm8": 150,
-        }
-    )
-    assert verdicts(rows) == [DOES_NOT_HOLD] * 4
+    levels = [240, 300, 290, 300, 200, 260, 150]
+    assert verdicts(scores_for(dict(zip(TABLE1, levels, strict=True)))) == [DOES_NOT_HOLD] * 4
 
 
-def test_equal_configs_cannot_tell():
-    levels = dict.fromkeys(("cl1", "modE", "quant", "rec4", "rec8", "norm4", "norm8"), 240.0)
-    rows = rows_for(levels, spread=40.0)
-    claims = paper_claims(rows, n_resamples=RESAMPLES)
+def test_equal_configs_cannot_tell_with_wide_spreads():
+    claims = claims_for(scores_for(dict.fromkeys(TABLE1, 240.0), spread=40.0))
     assert [c.verdict for c in claims] == [CANNOT_TELL] * 4
-    assert all("cannot tell" in c.evidence for c in claims)
+    assert all("neither supports nor contradicts it" in c.evidence for c in claims)
+
+
+def test_equal_configs_with_narrow_spreads_hold_claim_four_and_contradict_claim_three():
+    claims = claims_for(scores_for(dict.fromkeys(TABLE1, 240.0), spread=3.0, n=10))
+    assert claims[3].verdict == HOLDS  # modE and quant: no better by more than the margin
+    assert claims[2].verdict == DOES_NOT_HOLD  # "beat cl1": a gain of 20 is ruled out
+    assert "no better by more than 20" in claims[3].evidence
 
 
 def test_claim_three_mixes_a_clear_gain_and_an_unclear_one():
-    rows = rows_for({"cl1": 240, "rec8": 300, "norm4": 241, "norm8": 300}, spread=20.0)
-    claim = paper_claims(rows, n_resamples=RESAMPLES)[2]
+    claim = claims_for(scores_for({"cl1": 240, "rec8": 300, "norm4": 255, "norm8": 300}, 20.0))[2]
     assert claim.verdict == CANNOT_TELL
     assert [c.outcome for c in claim.comparisons] == ["better", CANNOT_TELL, "better"]
 
 
 def test_missing_configs_are_not_tested_or_at_best_unclear():
-    rows = rows_for({"cl1": 240, "norm8": 320})
-    best, rec4, beat, no_better = paper_claims(rows, n_resamples=RESAMPLES)
+    best, rec4, beat, no_better = claims_for(scores_for({"cl1": 240, "norm8": 320}))
     assert rec4.verdict == NOT_TESTED and no_better.verdict == NOT_TESTED
     # norm8 clearly beats cl1, but rec8 and norm4 were never run: not established.
-    assert beat.verdict == CANNOT_TELL and "no runs of norm4, rec8" in beat.evidence
+    assert beat.verdict == CANNOT_TELL and "rec8 against cl1, norm4 against cl1" in beat.evidence
     assert best.verdict == CANNOT_TELL
-    assert "norm8 has the highest mean" in best.evidence
 
 
-def test_evidence_prints_the_numbers():
-    rows = rows_for({"cl1": 240, "rec4": 200})
-    claim = paper_claims(rows, n_resamples=RESAMPLES)[1]
+def test_evidence_prints_the_verdicts_sentences():
+    verdicts_ = planned_verdicts(scores_for({"cl1": 240, "rec4": 200}), n_resamples=RESAMPLES)
+    claim = paper_claims(verdicts_)[1]
     (comparison,) = claim.comparisons
-    assert f"{comparison.difference:+.1f}" in claim.evidence
-    assert f"{comparison.improvement:.2f}" in claim.evidence
-    assert comparison.difference_ci[1] < 0 and comparison.improvement_ci[1] < 0.5
-    text = format_claims(paper_claims(rows, n_resamples=RESAMPLES))
+    assert comparison.sentence() in claim.evidence
+    assert comparison.outcome == "worse"
+    text = format_claims(paper_claims(verdicts_))
     assert "2. rec4 is below cl1 — **holds**" in text
 
 
-def test_single_runs_give_no_interval_and_cannot_tell():
-    rows = summarise({"cl1": [236.0], "norm8": [279.0]}, n_resamples=RESAMPLES)
-    best = paper_claims(rows, n_resamples=RESAMPLES)[0]
-    assert best.comparisons[0].difference_ci is None
-    assert best.comparisons[0].outcome == CANNOT_TELL
-    assert "fewer than 2 runs" in best.evidence
-
-
-def test_compare_is_reproducible_with_a_seed():
-    a, b = [250, 260, 255, 270], [240, 245, 262, 250]
-    assert compare("a", a, "b", b, n_resamples=300, seed=3) == compare(
-        "a", a, "b", b, n_resamples=300, seed=3
-    )
-
-
-@pytest.mark.parametrize("bad", [[], "rows", [1, 2], None])
-def test_paper_claims_rejects_bad_rows(bad):
-    with pytest.raises(ValueError, match="rows"):
+@pytest.mark.parametrize("bad", [[], "rows", {}, None])
+def test_paper_claims_wants_planned_verdicts(bad):
+    with pytest.raises(ValueError, match="verdicts"):
         paper_claims(bad)
-
-
-def test_compare_names_the_bad_argument():
-    with pytest.raises(ValueError, match="variant_scores"):
-        compare("a", [np.nan, 1.0], "b", [1.0, 2.0])
-    with pytest.raises(ValueError, match="other_scores"):
-        compare("a", [1.0, 2.0], "b", [])
 
 
 # --------------------------------------------------------------------------- Table 1

@@ -10,7 +10,7 @@
   one), and biased *downward* when the true values differ;
 - :func:`plot_multiagent`: per-agent scores and memory coverage of lesson 09's multi-agent
   experiment (:mod:`dqn_lessons.multiagent`);
-- :func:`section_results` and :func:`common_seeds`: which runs a section of the lesson reads.
+- :func:`section_results`: which runs a section of the lesson reads.
 
 Every plotting function returns a ``Figure`` and never calls ``plt.show()``.
 """
@@ -30,8 +30,6 @@ from dqn_lessons.seeding import SeedLike, as_generator
 from .training import CARTPOLE_FEATURES
 
 __all__ = [
-    "common_seeds",
-    "describe_difference",
     "max_bias",
     "plot_multiagent",
     "plot_overestimation",
@@ -259,21 +257,6 @@ def plot_multiagent(
     return fig
 
 
-def common_seeds(results: Mapping[str, Sequence], names: Sequence[str]) -> dict[str, list]:
-    """``{name: runs}`` for ``names``, keeping only the seeds every one of them has.
-
-    >>> from types import SimpleNamespace as R
-    >>> kept = common_seeds({"a": [R(seed=0), R(seed=1)], "b": [R(seed=1)]}, ["a", "b"])
-    >>> {name: [run.seed for run in runs] for name, runs in kept.items()}
-    {'a': [1], 'b': [1]}
-    """
-    missing = [name for name in names if name not in results]
-    if missing:
-        raise ValueError(f"names: no runs for {missing}; have {sorted(results)}")
-    shared = set.intersection(*({run.seed for run in results[name]} for name in names))
-    return {name: [run for run in results[name] if run.seed in shared] for name in names}
-
-
 def section_results(
     shipped: Mapping[str, Sequence] | None,
     names: Sequence[str],
@@ -298,31 +281,3 @@ def section_results(
     run_grid(list(names), list(seeds), quick_dir, quick=True, progress=progress)
     loaded = load_results(quick_dir)
     return {name: loaded[name] for name in names}, "quick"
-
-
-def describe_difference(row, baseline_runs: int | None = None) -> str:
-    """One sentence on a :func:`~dqn_lessons.stats.summarise` row's difference from its baseline.
-
-    The verdict follows the interval: clear of 0 above ("higher"), below ("lower"), or not
-    ("cannot tell"); without an interval (fewer than two runs) it says so. ``baseline_runs``
-    (the baseline's run count) is printed beside the variant's when given.
-
-    >>> from dqn_lessons.stats import summarise
-    >>> rows = summarise({"cl1": [230, 250, 240], "per": [200, 210, 205]}, n_resamples=500)
-    >>> describe_difference(rows[1], baseline_runs=3)  # doctest: +ELLIPSIS
-    'per − cl1 = -35.0 [...] (3 vs 3 runs): lower than cl1, the 95 % interval is below 0'
-    """
-    if row.difference is None:
-        raise ValueError(f"row must be compared with a baseline, got the row of {row.config!r}")
-    head = f"{row.config} − {row.baseline} = {row.difference:+.1f}"
-    ci = row.difference_ci
-    if ci is None:
-        return f"{head}: too few runs for an interval, so no verdict"
-    level = f"{row.confidence * 100:g} %"
-    runs = f"{row.n} vs {baseline_runs} runs" if baseline_runs else f"{row.n} runs"
-    body = f"{head} [{ci[0]:+.1f}, {ci[1]:+.1f}] ({runs})"
-    if ci[0] > 0:
-        return f"{body}: higher than {row.baseline}, the {level} interval is above 0"
-    if ci[1] < 0:
-        return f"{body}: lower than {row.baseline}, the {level} interval is below 0"
-    return f"{body}: cannot tell, the {level} interval includes 0"

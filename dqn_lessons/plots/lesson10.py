@@ -39,8 +39,9 @@ from dqn_lessons.memory import ClusterMemory
 from dqn_lessons.seeding import SeedLike, as_generator, child_seed
 from dqn_lessons.stats import Row, summarise
 from dqn_lessons.tasks import TASKS, normalise, random_policy_score
+from dqn_lessons.verdicts import Verdicts, planned_verdicts, verdicts_of_rows
 
-from .beyond import describe_difference
+from .paper import VERDICT_COLOURS
 from .training import running_mean
 
 __all__ = [
@@ -62,6 +63,7 @@ __all__ = [
     "random_states",
     "runs_below_random",
     "short_run_config",
+    "FOLLOW_UP",
     "step_size_reading",
     "task_overview",
     "task_view",
@@ -308,34 +310,45 @@ def _memory_of(name: str) -> str:
     return name.partition("_")[2]
 
 
-def memory_verdicts(rows: Sequence[Row]) -> list[str]:
-    """One line per row compared with a baseline: the difference of means with its verdict
-    (:func:`~dqn_lessons.plots.beyond.describe_difference`), then the IQM and the probability
-    that a run of the memory beats a run of the baseline, with theirs. A † marks an interval of
-    the probability that collapsed to a point (the two samples do not overlap at all: not
-    certainty, too few runs), as :func:`~dqn_lessons.stats.format_table` marks them.
+def memory_verdicts(rows: Sequence[Row], verdicts: Verdicts | None = None) -> list[str]:
+    """One line per row compared with a baseline: the verdict by the course's one rule
+    (:meth:`dqn_lessons.verdicts.Verdict.sentence`), then, as support, the IQM and the
+    probability that a run of the memory beats a run of the baseline, with theirs. A † marks an
+    interval of the probability that collapsed to a point (the two samples do not overlap at
+    all: not certainty, too few runs), as :func:`~dqn_lessons.stats.format_table` marks them.
+
+    Args:
+        rows: rows of :func:`~dqn_lessons.stats.summarise` with a baseline.
+        verdicts: :func:`~dqn_lessons.verdicts.planned_verdicts` over every run loaded
+            (default: :func:`~dqn_lessons.verdicts.verdicts_of_rows` of ``rows``).
 
     >>> from dqn_lessons.stats import summarise
     >>> rows = summarise({"a_uniform": [-100, -90, -95], "a_per": [-80, -70, -75]},
     ...                  baseline="a_uniform", n_resamples=500)
     >>> print(memory_verdicts(rows)[0])  # doctest: +ELLIPSIS
-    a_per − a_uniform = +20.0 [...] (3 vs 3 runs): higher than a_uniform, ...; IQM -75.0 against -95.0; P(a run beats one of a_uniform) = 1.00 [1.00, 1.00] †: above 0.5
+    a_per − a_uniform = +20.0 (BCa [...]; 3 vs 3 seeds); permutation p = 0.100 → cannot tell...; IQM -75.0 against -95.0; P(a run beats one of a_uniform) = 1.00 [1.00, 1.00] †
     """
+    if verdicts is None:
+        verdicts = verdicts_of_rows(rows)
     baseline = {r.config: r for r in rows}
     lines = []
     for row in rows:
         if row.difference is None:
             continue
         base = baseline.get(row.baseline)
-        line = describe_difference(row, baseline_runs=base.n if base else None)
+        decided = verdicts.of(row.config, row.baseline)
+        line = (
+            decided.sentence()
+            if decided is not None
+            else f"{row.config} − {row.baseline} = {row.difference:+.1f}: too few runs, no verdict"
+        )
         line += f"; IQM {row.iqm:.1f}" + (f" against {base.iqm:.1f}" if base else "")
         if row.improvement is not None:
             line += f"; P(a run beats one of {row.baseline}) = {row.improvement:.2f}"
             if row.improvement_ci is not None:
                 low, high = row.improvement_ci
-                side = "above 0.5" if low > 0.5 else "below 0.5" if high < 0.5 else "includes 0.5"
                 collapsed = " †" if low == high else ""
-                line += f" [{low:.2f}, {high:.2f}]{collapsed}: {side}"
+                line += f" [{low:.2f}, {high:.2f}]{collapsed}"
         lines.append(line)
     return lines
 
@@ -528,109 +541,94 @@ def plot_score_strip(
     return fig
 
 
-def _side(row: Row) -> str:
-    """``"gain"``, ``"loss"`` or ``"cannot tell"``: where the difference's interval lies."""
-    if row.difference_ci is None:
-        return "cannot tell"
-    low, high = row.difference_ci
-    return "gain" if low > 0 else "loss" if high < 0 else "cannot tell"
+FOLLOW_UP = {
+    "rescue": ("lunarlander_per_lr4", "lunarlander_per"),
+    "residual": ("lunarlander_per_lr4", "lunarlander_uniform_lr4"),
+    "control": ("lunarlander_uniform_lr4", "lunarlander_uniform"),
+    "fair": ("lunarlander_per_lr4", "lunarlander_uniform"),
+}
+"""The learning-rate follow-up's four questions: the pairs of its planned family."""
 
 
-def step_size_reading(
-    scores: Mapping[str, Sequence[float]], n_resamples: int = 10_000, seed: int = 0
-) -> str:
-    """What the learning-rate follow-up says, as a paragraph (Markdown) built from intervals.
+def step_size_reading(verdicts: Verdicts) -> str:
+    """What the learning-rate follow-up says, as a paragraph (Markdown) built from its verdicts.
 
-    Three two-sample comparisons of LunarLander run scores, each read by lesson 08's rule (a
-    difference counts only if its 95 % interval excludes 0): prioritized replay at a quarter
-    of the rate against itself at the Zoo's rate (did the smaller step help?), against the
-    uniform memory at the same quarter rate (is prioritisation itself still worse?), and that
-    uniform memory against the grid's (the control: what the smaller step does anyway); when the
-    smaller step helped, a fourth: prioritized replay at its rate against uniform replay at the
-    Zoo's (each memory at the step suited to it).
+    The four comparisons of the follow-up's planned family (:data:`FOLLOW_UP`), decided by the
+    course's one rule with Holm over the four: prioritized replay at a quarter of the rate
+    against itself at the Zoo's rate (did the smaller step help?), against the uniform memory at
+    the same quarter rate (is prioritisation itself still worse?), that uniform memory against
+    the grid's (the control: what the smaller step does anyway), and prioritized replay at its
+    rate against uniform replay at the Zoo's (each memory at the step suited to it).
 
     Args:
-        scores: run scores of ``lunarlander_uniform``, ``lunarlander_per``,
-            ``lunarlander_uniform_lr4`` and ``lunarlander_per_lr4`` (two runs or more each).
+        verdicts: :func:`~dqn_lessons.verdicts.planned_verdicts` over runs holding the four
+            configs (two runs or more each).
 
     Raises:
-        ValueError: if one of the four has no scores.
+        ValueError: if one of the four comparisons was not decided.
     """
-    names = (
-        "lunarlander_uniform",
-        "lunarlander_per",
-        "lunarlander_uniform_lr4",
-        "lunarlander_per_lr4",
-    )
-    missing = [name for name in names if name not in scores]
+    decided = {key: verdicts.of(*pair) for key, pair in FOLLOW_UP.items()}
+    missing = [FOLLOW_UP[key] for key, verdict in decided.items() if verdict is None]
     if missing:
-        raise ValueError(f"scores must hold runs of {names}, missing {missing}")
+        raise ValueError(f"verdicts must hold the follow-up's comparisons, missing {missing}")
+    side = {
+        key: {"better": "gain", "worse": "loss"}.get(v.outcome, "cannot tell")
+        for key, v in decided.items()
+    }
 
-    def compare(variant: str, base: str) -> Row:
-        rows = summarise(
-            {base: scores[base], variant: scores[variant]},
-            baseline=base,
-            n_resamples=n_resamples,
-            seed=seed,
+    def interval(key: str) -> str:
+        v = decided[key]
+        return (
+            f"{v.difference:+.1f} [{v.ci_bca[0]:+.1f}, {v.ci_bca[1]:+.1f}] "
+            f"(Holm-adjusted p = {v.p_adjusted:.3f})"
         )
-        return rows[1]
 
-    def interval(row: Row) -> str:
-        if row.difference_ci is None:
-            return f"{row.difference:+.1f} (no interval)"
-        low, high = row.difference_ci
-        return f"{row.difference:+.1f} [{low:+.1f}, {high:+.1f}]"
-
-    rescue = compare("lunarlander_per_lr4", "lunarlander_per")
-    residual = compare("lunarlander_per_lr4", "lunarlander_uniform_lr4")
-    control = compare("lunarlander_uniform_lr4", "lunarlander_uniform")
-    fair = compare("lunarlander_per_lr4", "lunarlander_uniform")
     verb = {"gain": "**raised**", "loss": "**lowered**", "cannot tell": "changed"}
     text = (
-        f"A quarter of the learning rate {verb[_side(rescue)]} prioritized replay's mean score "
-        f"by {interval(rescue)}"
+        f"A quarter of the learning rate {verb[side['rescue']]} prioritized replay's mean score "
+        f"by {interval('rescue')}"
     )
-    text += "." if _side(rescue) != "cannot tell" else " — an interval that includes 0."
+    text += "." if side["rescue"] != "cannot tell" else ": the seeds cannot tell."
     text += {
         "gain": " At that same rate prioritized replay scores **higher** than uniform replay, ",
         "loss": " At that same rate prioritized replay is **still worse** than uniform replay, ",
-        "cannot tell": " At that same rate prioritized and uniform replay are "
-        "**indistinguishable**, ",
-    }[_side(residual)]
-    text += f"{interval(residual)}; and the smaller rate itself {verb[_side(control)]} the "
-    text += f"uniform memory's mean by {interval(control)} (the control)."
-    if _side(rescue) == "gain" and _side(residual) != "loss":
+        "cannot tell": " At that same rate the seeds **cannot tell** prioritized and uniform "
+        "replay apart, ",
+    }[side["residual"]]
+    text += f"{interval('residual')}; and the smaller rate itself {verb[side['control']]} the "
+    text += f"uniform memory's mean by {interval('control')} (the control)."
+    if side["rescue"] == "gain" and side["residual"] != "loss":
         text += (
-            " So the grid's verdict on prioritized replay on LunarLander is a verdict on its "
-            "step size, not on prioritisation. "
+            " On these seeds, then, the smaller step removes prioritized replay's loss: what one "
+            "alternative rate, chosen after the grid's result and run on the grid's seeds, can "
+            "support is that the loss is consistent with a step too large for prioritized "
+            "replay — not that the step is its only cause. Fresh seeds (`--first-seed 10`) would "
+            "test it. "
         )
         text += {
             "gain": "Each memory at the step suited to it — prioritized replay at a quarter of "
-            "the rate, uniform replay at the Zoo's — prioritized replay even scores higher: ",
+            "the rate, uniform replay at the Zoo's — prioritized replay scores higher: ",
             "cannot tell": "Each memory at the step suited to it — prioritized replay at a "
             "quarter of the rate, uniform replay at the Zoo's — the seeds cannot tell them "
             "apart: ",
             "loss": "Each memory at the step suited to it — prioritized replay at a quarter of "
             "the rate, uniform replay at the Zoo's — uniform replay is still better: ",
-        }[_side(fair)]
+        }[side["fair"]]
+        text += f"{interval('fair')}."
+    elif side["rescue"] == "gain":
         text += (
-            f"{interval(fair)}. The Zoo tuned its settings for the uniform memory, and of all "
-            "the memories it is prioritized replay that paid for that in the grid."
+            " The smaller step helps but does not close the gap: on these seeds the step size "
+            "explains part of prioritized replay's loss, not all of it."
         )
-    elif _side(rescue) == "gain":
-        text += (
-            " The smaller step helps but does not close the gap: the step size explains part "
-            "of prioritized replay's loss, not all of it."
-        )
-    elif _side(residual) == "loss":
+    elif side["residual"] == "loss":
         text += (
             " The step size does not explain prioritized replay's loss: at a quarter of the "
             "rate it is still worse than uniform replay."
         )
     else:
         text += (
-            " Neither comparison is decisive: ten seeds per memory cannot tell how much of "
-            "prioritized replay's loss is its step size."
+            " Neither comparison is decisive: these seeds cannot tell how much of prioritized "
+            "replay's loss is its step size."
         )
     return text
 
@@ -648,8 +646,9 @@ def task_view(
     Prints one verdict line per chosen memory other than uniform (:func:`memory_verdicts`), and
     draws, left, each chosen memory's mean run score with its 95 % CI and its runs (dots), the
     random policy and the "solved" score as lines; right, each chosen memory's difference to the
-    uniform memory with the two-sample CI (green: a supported gain, red: a supported loss, grey:
-    cannot tell). The uniform memory is the baseline whether or not it is chosen.
+    uniform memory with the two-sample CI, coloured by its verdict (green: better, red: worse,
+    grey: cannot tell), decided over the task's whole family of memories whichever are chosen.
+    The uniform memory is the baseline whether or not it is chosen.
 
     Args:
         run_scores: ``{config name: (n,) run scores}`` holding ``<task>_uniform`` and every
@@ -680,7 +679,9 @@ def task_view(
         for r in summarise(scores, baseline=baseline, n_resamples=n_resamples, seed=seed)
         if r.config in names
     ]
-    for line in memory_verdicts(rows):
+    # the task's whole family decides, whichever memories are chosen
+    verdicts = planned_verdicts(run_scores, n_resamples=n_resamples, seed=seed)
+    for line in memory_verdicts(rows, verdicts):
         print(line)
     spec = TASKS[task]
     fig, (left, right) = plt.subplots(1, 2, figsize=(12.0, 4.4), layout="constrained")
@@ -702,10 +703,11 @@ def task_view(
     left.legend(fontsize=8, loc="best")
     compared = [r for r in rows if r.difference is not None]
     for x, row in enumerate(compared):
-        colour, error = "tab:gray", None
+        decided = verdicts.of(row.config, row.baseline)
+        colour = VERDICT_COLOURS[decided.outcome] if decided else "tab:gray"
+        error = None
         if row.difference_ci is not None:
             low, high = row.difference_ci
-            colour = "tab:green" if low > 0 else "tab:red" if high < 0 else "tab:gray"
             error = [[row.difference - low], [high - row.difference]]
         right.errorbar(x, row.difference, yerr=error, fmt="o", color=colour, capsize=4, ms=7)
     right.axhline(0.0, color="black", lw=1, ls="--")

@@ -9,8 +9,10 @@ reader sees the run-to-run spread next to the gaps between the memories:
   CI, every run as a dot and, optionally, the paper's single-run values as markers;
 - :func:`plot_running_average` (Fig. 6): the average score through the scored episodes, the
   mean over seeds with a t-interval band. The paper's Fig. 6 is the *cumulative* average, the
-  mean of all scored episodes so far (its code: ``total / (e + 1)`` after episode ``e``), so its
-  last point is the run score: ``window=None``. A trailing mean over the last ``window``
+  mean of all scored episodes so far, so its last point is the run score: ``window=None``
+  draws ``cumsum / k`` after the k-th scored episode. (The paper's code divides the total by
+  ``e + 1`` where its counter ``e`` is already k, i.e. by k + 1: an off-by-one that lowers its
+  early points, k / (k + 1) of the mean, which the course does not copy.) A trailing mean over the last ``window``
   episodes (``window=100``) shows the recent level instead and is not the paper's curve;
   :func:`plot_fig6` draws the two side by side, each labelled;
 - :func:`plot_overview` / :func:`plot_overviews` (Fig. 7/8): one run's per-episode scores and
@@ -49,6 +51,7 @@ from scipy import stats as _scipy_stats
 from dqn_lessons.plots.training import plot_scores, running_mean
 from dqn_lessons.seeding import SeedLike
 from dqn_lessons.stats import Row, summarise
+from dqn_lessons.verdicts import verdicts_of_rows
 
 __all__ = [
     "CONFIG_COLOURS",
@@ -470,8 +473,9 @@ def plot_fig6(
     """Fig. 6 as the paper drew it (cumulative average), beside a trailing mean.
 
     Left: each configuration's cumulative average score through its scored episodes, mean over
-    seeds with a t-band (the paper's Fig. 6 plots this, one run per configuration: after
-    scored episode ``e`` its code records ``total / (e + 1)``). Right: the trailing mean over the
+    seeds with a t-band (the paper's Fig. 6 plots this, one run per configuration; after the
+    k-th scored episode this draws ``cumsum / k``, where the paper's code divides by k + 1).
+    Right: the trailing mean over the
     last ``window`` scored episodes, which shows where a run is *now* rather than how it has
     done so far. Same colours, same seeds.
 
@@ -595,6 +599,14 @@ def plot_overviews(
 
 # --------------------------------------------------------------------------- differences
 
+VERDICT_COLOURS = {
+    "better": "tab:green",
+    "worse": "tab:red",
+    "no better": "tab:blue",
+    "cannot tell": "tab:gray",
+}
+"""The colour of each outcome of :func:`dqn_lessons.verdicts.decide_pairs` in every figure."""
+
 
 def plot_differences(
     data,
@@ -602,13 +614,16 @@ def plot_differences(
     confidence: float = 0.95,
     n_resamples: int = 10_000,
     seed: SeedLike = 0,
+    verdicts=None,
 ) -> Figure:
     """A forest plot: each variant's gain over the baseline and its probability of improvement.
 
     Left, the difference of mean run scores (variant − baseline) with its two-sample bootstrap
     CI; right, the probability that a run of the variant beats a run of the baseline, with
-    its CI. An interval clear of 0 (left) or 0.5 (right) is a difference the seeds support;
-    green marks a supported gain, red a supported loss, grey "cannot tell".
+    its CI. The colour is the comparison's verdict by the course's one rule
+    (:mod:`dqn_lessons.verdicts`), the same in both panels: green "better", red "worse", blue
+    "no better" (by more than the margin), grey "cannot tell". It is not read off either
+    interval: an interval clear of 0 can still be "cannot tell" once the family is corrected.
 
     Args:
         data: the rows of :func:`dqn_lessons.stats.summarise` (made with a baseline), or
@@ -617,6 +632,8 @@ def plot_differences(
         confidence: CI level when ``data`` is a mapping.
         n_resamples: bootstrap resamples when ``data`` is a mapping.
         seed: bootstrap seed when ``data`` is a mapping.
+        verdicts: :func:`dqn_lessons.verdicts.planned_verdicts` over every run loaded (default:
+            :func:`dqn_lessons.verdicts.verdicts_of_rows` of the rows).
 
     Returns:
         The Figure, with two Axes.
@@ -635,6 +652,8 @@ def plot_differences(
         )
     base = variants[0].baseline
     base_n = next((row.n for row in rows if row.config == base), None)
+    if verdicts is None:
+        verdicts = verdicts_of_rows(rows)
     fig, (left, right) = plt.subplots(
         1, 2, figsize=(10.0, 0.6 * len(variants) + 2.2), sharey=True, layout="constrained"
     )
@@ -646,10 +665,10 @@ def plot_differences(
     for ax, field, ci_field, null in panels:
         for y, row in zip(positions, variants, strict=True):
             value, ci = getattr(row, field), getattr(row, ci_field)
-            colour = "tab:gray"
+            verdict = verdicts.get((row.config, row.baseline))
+            colour = VERDICT_COLOURS[verdict.outcome] if verdict else "tab:gray"
             error = None
             if ci is not None:
-                colour = "tab:green" if ci[0] > null else "tab:red" if ci[1] < null else "tab:gray"
                 error = [[max(0.0, value - ci[0])], [max(0.0, ci[1] - value)]]
             ax.errorbar(value, y, xerr=error, fmt="o", color=colour, capsize=5, ms=7, lw=2)
             ax.annotate(
@@ -667,7 +686,12 @@ def plot_differences(
     left.set_xlabel(f"mean score − {base} (steps)")
     right.set_xlabel(f"probability of improvement over {base}")
     right.set_xlim(-0.03, 1.03)
-    left.set_title(f"difference of means, {variants[0].confidence * 100:g} % CI")
+    left.set_title(f"difference of means, {variants[0].confidence * 100:g} % CI (BCa)")
+    handles = [
+        plt.Line2D([], [], color=colour, marker="o", ls="", label=outcome)
+        for outcome, colour in VERDICT_COLOURS.items()
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=4, fontsize=8, title="verdict")
     right.set_title("P(a run beats a baseline run)")
     counts = [row.n for row in variants] + ([base_n] if base_n is not None else [])
     fig.suptitle(

@@ -11,7 +11,8 @@ parts of that lesson that are code rather than prose:
   reported (:data:`~dqn_lessons.plots.paper.PAPER_REPORTED`);
 - :func:`paper_claims` / :func:`format_claims`: the paper's four claims, each with a verdict
   (:data:`HOLDS`, :data:`DOES_NOT_HOLD`, :data:`CANNOT_TELL` or :data:`NOT_TESTED`) computed
-  from bootstrap confidence intervals, so the lesson's prose never hard-codes one;
+  from the planned verdicts of :mod:`dqn_lessons.verdicts`, so the lesson's prose never
+  hard-codes one;
 - :func:`run_costs` / :func:`format_costs` / :func:`grid_wall_time`: wall time and run-to-run
   spread per configuration, from the runs' metadata;
 - widget callbacks, plain functions of the widget values: :func:`compare_view` (the config
@@ -19,16 +20,15 @@ parts of that lesson that are code rather than prose:
   :func:`plot_live_run` (a short live cluster-memory run set beside the shipped runs);
 - :func:`locate_results`: find the shipped results folder from a notebook or elsewhere.
 
-**How a verdict is decided.** A comparison "A beats B" is *supported* when the bootstrap CI of
-mean(A) − mean(B) lies above 0 **and** the CI of the probability of improvement
-P(A > B) + ½ P(A = B) lies above 0.5; it is *contradicted* when both lie on the other side;
-otherwise the seeds cannot tell. The intervals are pairwise, at the rows' confidence level, and
-not corrected for making several comparisons at once.
+**How a verdict is decided.** Every comparison is decided by the course's one rule,
+:func:`dqn_lessons.verdicts.decide_pairs` (a permutation test of the difference in means, Holm
+within its planned family, "no better" against a 20-step margin by both interval methods); a
+claim combines the verdicts of its comparisons.
 
->>> from dqn_lessons.stats import summarise
->>> rows = summarise({"cl1": [230.0, 240.0, 250.0, 245.0],
-...                   "rec4": [180.0, 190.0, 185.0, 175.0]}, n_resamples=1000)
->>> claim = paper_claims(rows, n_resamples=1000)[1]
+>>> from dqn_lessons.verdicts import planned_verdicts
+>>> verdicts = planned_verdicts({"cl1": [230.0, 240.0, 250.0, 245.0],
+...                              "rec4": [180.0, 190.0, 185.0, 175.0]})
+>>> claim = paper_claims(verdicts)[1]
 >>> claim.number, claim.verdict
 (2, 'holds')
 """
@@ -55,8 +55,7 @@ from dqn_lessons.plots.paper import (
     plot_average_scores,
     plot_running_average,
 )
-from dqn_lessons.seeding import SeedLike
-from dqn_lessons.stats import Row, difference_ci, probability_of_improvement
+from dqn_lessons.verdicts import Verdict, Verdicts
 
 __all__ = [
     "CANNOT_TELL",
@@ -65,9 +64,7 @@ __all__ = [
     "NOT_TESTED",
     "PAPER_ORDER",
     "Claim",
-    "Comparison",
     "Cost",
-    "compare",
     "compare_view",
     "format_claims",
     "format_costs",
@@ -171,92 +168,11 @@ def format_table1(rows: Sequence[dict] | None = None) -> str:
 # --------------------------------------------------------------------------- claims
 
 
-@dataclass(frozen=True)
-class Comparison:
-    """Is ``variant`` better than ``other``? Two bootstrap intervals and what they say.
-
-    Attributes:
-        variant, other: config names.
-        difference: mean(variant) − mean(other); ``difference_ci`` its CI (None: < 2 runs).
-        improvement: P(variant > other) + ½ P(equal); ``improvement_ci`` its CI.
-        outcome: ``"better"``, ``"worse"`` or ``"cannot tell"`` (see the module docstring).
-    """
-
-    variant: str
-    other: str
-    difference: float
-    difference_ci: tuple[float, float] | None
-    improvement: float
-    improvement_ci: tuple[float, float] | None
-    outcome: str
-
-    def __str__(self) -> str:
-        def interval(ci, spec):
-            return "" if ci is None else f" [{ci[0]:{spec}}, {ci[1]:{spec}}]"
-
-        return (
-            f"{self.variant} − {self.other} = {self.difference:+.1f}"
-            f"{interval(self.difference_ci, '+.1f')}, "
-            f"P({self.variant} > {self.other}) = {self.improvement:.2f}"
-            f"{interval(self.improvement_ci, '.2f')}"
-        )
-
-
 def _check_scores(name: str, values) -> np.ndarray:
     array = np.asarray(values, dtype=np.float64)
     if array.ndim != 1 or array.size == 0 or not np.isfinite(array).all():
         raise ValueError(f"{name} must be a non-empty 1-D sequence of finite run scores")
     return array
-
-
-def compare(
-    variant: str,
-    variant_scores,
-    other: str,
-    other_scores,
-    confidence: float = 0.95,
-    n_resamples: int = 10_000,
-    seed: SeedLike = 0,
-) -> Comparison:
-    """Compare two configurations' run scores (see the module docstring for the rule).
-
-    Args:
-        variant, other: the configs' names.
-        variant_scores, other_scores: ``(n,)`` and ``(m,)`` run scores; with fewer than two
-            runs on either side there is no interval and the outcome is ``"cannot tell"``.
-        confidence, n_resamples, seed: as in :func:`dqn_lessons.stats.difference_ci`.
-
-    Returns:
-        A :class:`Comparison`.
-
-    Raises:
-        ValueError: for empty or non-finite scores (naming the argument).
-
-    >>> compare("a", [300, 310, 305], "b", [200, 210, 205], n_resamples=500).outcome
-    'better'
-    >>> compare("a", [200, 310, 250], "b", [210, 300, 260], n_resamples=500).outcome
-    'cannot tell'
-    """
-    x = _check_scores("variant_scores", variant_scores)
-    y = _check_scores("other_scores", other_scores)
-    difference = float(x.mean() - y.mean())
-    improvement = float(
-        (np.sum(x[:, None] > y[None, :]) + 0.5 * np.sum(x[:, None] == y[None, :]))
-        / (x.size * y.size)
-    )
-    if x.size < 2 or y.size < 2:
-        return Comparison(variant, other, difference, None, improvement, None, CANNOT_TELL)
-    d = difference_ci(x, y, confidence, n_resamples, seed)
-    p = probability_of_improvement(x, y, confidence, n_resamples, seed)
-    if d.low > 0 and p.low > 0.5:
-        outcome = "better"
-    elif d.high < 0 and p.high < 0.5:
-        outcome = "worse"
-    else:
-        outcome = CANNOT_TELL
-    return Comparison(
-        variant, other, difference, (d.low, d.high), improvement, (p.low, p.high), outcome
-    )
 
 
 @dataclass(frozen=True)
@@ -268,136 +184,125 @@ class Claim:
         statement: the claim, e.g. ``"rec4 is below cl1"``.
         verdict: :data:`HOLDS`, :data:`DOES_NOT_HOLD`, :data:`CANNOT_TELL` or :data:`NOT_TESTED`.
         evidence: the numbers behind the verdict, one comparison per line.
-        comparisons: the :class:`Comparison` objects the verdict was made from.
+        comparisons: the :class:`~dqn_lessons.verdicts.Verdict` objects it was made from.
     """
 
     number: int
     statement: str
     verdict: str
     evidence: str
-    comparisons: tuple[Comparison, ...]
+    comparisons: tuple[Verdict, ...]
 
     def __str__(self) -> str:
         return f"({self.number}) {self.statement}: {self.verdict.upper()}\n{self.evidence}"
 
 
-def _verdict(outcomes: Sequence[str], supports: str, missing: bool) -> str:
-    """Combine the outcomes of a claim's comparisons.
+# Per claim: its comparisons (variant, baseline), the outcomes that support each, and those
+# that contradict it. A "better" claim is contradicted by "no better" too: the seeds then rule
+# out a gain as large as the margin.
+_CLAIMS = (
+    (
+        1,
+        "norm8 has the best average score",
+        [(("norm8", "cl1"), {"better"}, {"worse", "no better"})]
+        + [
+            ((other, "norm8"), {"worse"}, {"better"})
+            for other in ("modE", "quant", "rec4", "rec8", "norm4")
+        ],
+    ),
+    (2, "rec4 is below cl1", [(("rec4", "cl1"), {"worse"}, {"better"})]),
+    (
+        3,
+        "rec8, norm4 and norm8 beat cl1",
+        [
+            ((name, "cl1"), {"better"}, {"worse", "no better"})
+            for name in ("rec8", "norm4", "norm8")
+        ],
+    ),
+    (
+        4,
+        "modE and quant are no better than cl1",
+        [((name, "cl1"), {"no better", "worse"}, {"better"}) for name in ("modE", "quant")],
+    ),
+)
 
-    ``supports`` is the outcome that backs the claim (``"better"`` or ``"worse"``); the other
-    definite outcome contradicts it.
-    """
-    if not outcomes:
-        return NOT_TESTED
-    against = "worse" if supports == "better" else "better"
-    if any(o == against for o in outcomes):
-        return DOES_NOT_HOLD
-    if not missing and all(o == supports for o in outcomes):
-        return HOLDS
-    return CANNOT_TELL
 
-
-def _reason(comparison: Comparison, supports: str) -> str:
-    if comparison.outcome == supports:
+def _reason(verdict: Verdict, supports: set[str], against: set[str]) -> str:
+    if verdict.outcome in supports:
         return "supports the claim"
-    if comparison.outcome == CANNOT_TELL:
-        if comparison.difference_ci is None:
-            return "cannot tell (fewer than 2 runs, no interval)"
-        return "cannot tell (an interval includes no difference)"
-    return "contradicts the claim"
+    if verdict.outcome in against:
+        return "contradicts the claim"
+    return "neither supports nor contradicts it"
 
 
-def _evidence(
-    comparisons: Sequence[Comparison], supports: Sequence[str], missing: Sequence[str]
-) -> str:
-    lines = [f"   - {c}: {_reason(c, s)}" for c, s in zip(comparisons, supports, strict=True)]
-    if missing:
-        lines.append(f"   - no runs of {', '.join(missing)}: those comparisons are not made")
-    return "\n".join(lines)
+def paper_claims(verdicts: Verdicts) -> list[Claim]:
+    """The paper's four claims, each judged from the planned verdicts.
 
-
-def paper_claims(
-    rows: Sequence[Row],
-    n_resamples: int = 10_000,
-    seed: SeedLike = 0,
-) -> list[Claim]:
-    """The paper's four claims, each judged from the run scores in ``rows``.
-
-    1. norm8 has the best average score (norm8 against every other config present);
+    1. norm8 has the best average score (norm8 better than cl1, every other Table 1 variant
+       worse than norm8);
     2. rec4 is below cl1;
     3. rec8, norm4 and norm8 beat cl1;
-    4. modE and quant are no better than cl1 (a supported loss backs it, a supported gain
-       contradicts it).
+    4. modE and quant are no better than cl1 (non-superiority: "no better" or "worse" backs it,
+       "better" contradicts it).
 
-    Each comparison is made by :func:`compare` from the rows' run scores at the rows'
-    confidence level. A claim *holds* when every one of its comparisons supports it, *does
-    not hold* when one contradicts it, and otherwise the seeds *cannot tell*; a claim whose
-    configs have no runs at all is *not tested* (and a claim missing some of its configs can
-    at best be "cannot tell").
+    Every comparison's verdict comes from :func:`dqn_lessons.verdicts.planned_verdicts` (the
+    one rule). A claim *holds* when every one of its comparisons supports it, *does not hold*
+    when one contradicts it, and otherwise the seeds *cannot tell*; a claim with none of its
+    comparisons decided is *not tested*, and one missing some can at best be "cannot tell".
 
     Args:
-        rows: rows of :func:`dqn_lessons.stats.summarise` (any baseline), one per config.
-        n_resamples: bootstrap resamples per interval.
-        seed: bootstrap seed.
+        verdicts: :func:`~dqn_lessons.verdicts.planned_verdicts` over every run loaded.
 
     Returns:
         Four :class:`Claim` objects, in the order above.
 
     Raises:
-        ValueError: if ``rows`` is empty, not rows of ``summarise``, or names a config twice.
+        ValueError: if ``verdicts`` is not a :class:`~dqn_lessons.verdicts.Verdicts`.
+
+    >>> from dqn_lessons.verdicts import planned_verdicts
+    >>> claims = paper_claims(planned_verdicts({"cl1": [230.0, 240.0, 250.0, 245.0],
+    ...                                         "rec4": [180.0, 190.0, 185.0, 175.0]}))
+    >>> [(claim.number, claim.verdict) for claim in claims]
+    [(1, 'not tested'), (2, 'holds'), (3, 'not tested'), (4, 'not tested')]
     """
-    rows = list(rows) if isinstance(rows, Sequence) and not isinstance(rows, str) else None
-    if not rows or not all(isinstance(row, Row) for row in rows):
-        raise ValueError("rows must be a non-empty list of dqn_lessons.stats.Row (summarise)")
-    scores = {row.config: np.asarray(row.scores, dtype=np.float64) for row in rows}
-    if len(scores) != len(rows):
-        raise ValueError(f"rows must name each config once, got {[r.config for r in rows]}")
-    confidence = rows[0].confidence
-
-    def judge(number, statement, pairs, supports):
-        present = [(a, b) for a, b in pairs if a in scores and b in scores]
-        missing = sorted({n for pair in pairs for n in pair if n not in scores})
-        comparisons = tuple(
-            compare(a, scores[a], b, scores[b], confidence, n_resamples, seed) for a, b in present
+    if not isinstance(verdicts, Verdicts):
+        raise ValueError(
+            "verdicts must be dqn_lessons.verdicts.planned_verdicts(...) over the runs, "
+            f"got {type(verdicts).__name__}"
         )
-        verdict = _verdict([c.outcome for c in comparisons], supports, bool(missing))
-        evidence = _evidence(comparisons, [supports] * len(comparisons), missing)
-        return Claim(number, statement, verdict, evidence, comparisons)
-
-    others = [name for name in PAPER_ORDER if name != "norm8"]
-    others += [name for name in scores if name not in PAPER_ORDER]
-    best = judge(1, "norm8 has the best average score", [("norm8", o) for o in others], "better")
-    if "norm8" in scores:
-        top = max(scores, key=lambda name: scores[name].mean())
-        note = (
-            f"   - norm8 has the highest mean ({scores['norm8'].mean():.1f})"
-            if top == "norm8"
-            else f"   - highest mean: {top} ({scores[top].mean():.1f}); "
-            f"norm8: {scores['norm8'].mean():.1f}"
-        )
-        best = replace(best, evidence=note + ("\n" + best.evidence if best.evidence else ""))
-    return [
-        best,
-        judge(2, "rec4 is below cl1", [("rec4", "cl1")], "worse"),
-        judge(
-            3,
-            "rec8, norm4 and norm8 beat cl1",
-            [("rec8", "cl1"), ("norm4", "cl1"), ("norm8", "cl1")],
-            "better",
-        ),
-        judge(
-            4, "modE and quant are no better than cl1", [("modE", "cl1"), ("quant", "cl1")], "worse"
-        ),
-    ]
+    claims = []
+    for number, statement, comparisons in _CLAIMS:
+        found, lines, missing = [], [], []
+        support = against = 0
+        for pair, supports, contradicts in comparisons:
+            verdict = verdicts.of(*pair)
+            if verdict is None:
+                missing.append(f"{pair[0]} against {pair[1]}")
+                continue
+            found.append(verdict)
+            support += verdict.outcome in supports
+            against += verdict.outcome in contradicts
+            lines.append(f"   - {verdict.sentence()}: {_reason(verdict, supports, contradicts)}")
+        if missing:
+            lines.append(f"   - not decided (no runs): {', '.join(missing)}")
+        if not found:
+            outcome = NOT_TESTED
+        elif against:
+            outcome = DOES_NOT_HOLD
+        elif support == len(comparisons):
+            outcome = HOLDS
+        else:
+            outcome = CANNOT_TELL
+        claims.append(Claim(number, statement, outcome, "\n".join(lines), tuple(found)))
+    return claims
 
 
 def format_claims(claims: Sequence[Claim]) -> str:
     """The claims as Markdown: a bold verdict per claim, its numbers indented below.
 
-    >>> from dqn_lessons.stats import summarise
-    >>> rows = summarise({"cl1": [230.0, 240.0, 250.0], "rec4": [235.0, 245.0, 240.0]},
-    ...                  n_resamples=500)
-    >>> print(format_claims(paper_claims(rows, n_resamples=500)).splitlines()[0])
+    >>> from dqn_lessons.verdicts import planned_verdicts
+    >>> verdicts = planned_verdicts({"cl1": [230.0, 240.0, 250.0], "rec4": [235.0, 245.0, 240.0]})
+    >>> print(format_claims(paper_claims(verdicts)).splitlines()[0])
     1. norm8 has the best average score — **not tested**
     """
     claims = list(claims)

@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 
 from dqn_lessons.config import BEYOND_MEMORIES
 from dqn_lessons.stats import Row
+from dqn_lessons.verdicts import verdicts_of_rows
 
 __all__ = ["plot_task_summary"]
 
@@ -21,14 +22,17 @@ def _memory(name: str) -> str:
     return name.partition("_")[2]
 
 
-def plot_task_summary(rows_by_task: Mapping[str, Sequence[Row]]) -> Figure:
+def plot_task_summary(rows_by_task: Mapping[str, Sequence[Row]], verdicts=None) -> Figure:
     """Left: each memory's mean normalised score per task with its CI (0 = random policy,
     1 = solved). Right: its difference to the uniform memory of the same task, with the
-    two-sample CI, in the memory's colour; "gain" or "loss" marks an interval clear of 0 (a
-    difference the seeds support), no mark "cannot tell".
+    two-sample CI, in the memory's colour; "better" or "worse" marks the comparison's verdict
+    by the course's one rule (:mod:`dqn_lessons.verdicts`: each task's memories are one family),
+    no mark "cannot tell". The mark is the verdict's, not the interval's.
 
     Args:
         rows_by_task: :func:`dqn_lessons.tasks.summarise_tasks` with ``normalised=True``.
+        verdicts: :func:`dqn_lessons.verdicts.planned_verdicts` over every run loaded (default:
+            :func:`dqn_lessons.verdicts.verdicts_of_rows` of all the rows).
 
     Raises:
         ValueError: if there is no row at all.
@@ -36,6 +40,8 @@ def plot_task_summary(rows_by_task: Mapping[str, Sequence[Row]]) -> Figure:
     tasks = [task for task, rows in rows_by_task.items() if rows]
     if not tasks:
         raise ValueError("rows_by_task must hold at least one task with rows")
+    if verdicts is None:
+        verdicts = verdicts_of_rows([row for task in tasks for row in rows_by_task[task]])
     memories = [
         m
         for m in BEYOND_MEMORIES
@@ -62,10 +68,11 @@ def plot_task_summary(rows_by_task: Mapping[str, Sequence[Row]]) -> Figure:
             left.scatter(np.full(row.n, x), row.scores, s=6, color=colours(j), alpha=0.35)
             if row.difference is None:
                 continue
-            error, verdict = None, ""
+            error = None
+            decided = verdicts.of(row.config, row.baseline)
+            verdict = decided.outcome if decided and decided.outcome in ("better", "worse") else ""
             if row.difference_ci is not None:
                 low, high = row.difference_ci
-                verdict = "gain" if low > 0 else "loss" if high < 0 else ""
                 error = [[row.difference - low], [high - row.difference]]
             right.errorbar(x, row.difference, yerr=error, fmt="o", color=colours(j), capsize=3)
             if verdict:  # the seeds support a difference: say which
@@ -75,7 +82,7 @@ def plot_task_summary(rows_by_task: Mapping[str, Sequence[Row]]) -> Figure:
                     xytext=(4, 0),
                     textcoords="offset points",
                     fontsize=7,
-                    color="tab:green" if verdict == "gain" else "tab:red",
+                    color="tab:green" if verdict == "better" else "tab:red",
                 )
     for ax in (left, right):
         ax.set_xticks(range(len(tasks)), tasks)
