@@ -20,8 +20,10 @@ so its next state keeps its value (the paper's code stored it as done: a bug we 
 from __future__ import annotations
 
 import copy
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -34,8 +36,10 @@ from .seeding import child_seed
 
 __all__ = [
     "DQNAgent",
+    "Rollout",
     "apply_gradient_step",
     "bootstrap_targets",
+    "rollout",
     "target_network_values",
     "torch_threads",
     "td_loss",
@@ -207,3 +211,57 @@ class DQNAgent:
         self.last_td_errors = td_errors.detach().numpy()
         apply_gradient_step(self, loss)
         return float(loss.detach())
+
+
+class Rollout(NamedTuple):
+    """One episode played by :func:`rollout`.
+
+    Attributes:
+        frames: the ``env.render()`` images taken (empty unless ``render_every`` was given).
+        total_return: the sum of the episode's rewards (float).
+        steps: the episode's length (int).
+        terminated: True if the episode ended by termination, False if by its time limit.
+    """
+
+    frames: list
+    total_return: float
+    steps: int
+    terminated: bool
+
+
+def rollout(
+    agent, env, seed: int, render_every: int | None = None, epsilon: float = 0.0
+) -> Rollout:
+    """Play one episode of ``env`` with ``agent.act(state, epsilon)`` (ε = 0: greedy), then
+    close ``env``.
+
+    The episode starts from ``env.reset(seed=seed)``; with ``render_every`` the first frame,
+    every ``render_every``-th step's and the last are rendered (``env`` then needs
+    ``render_mode="rgb_array"``). One torch thread: a single state's forward is far too small
+    to split, and on busy cores a second thread only adds waiting (many times slower per step).
+    The figures of lessons 03 and 10 replay an agent through this one function.
+
+    >>> from dqn_lessons.config import DQNConfig
+    >>> from dqn_lessons.envs import make_cartpole
+    >>> agent = DQNAgent(4, 2, DQNConfig(), np.random.default_rng(0))
+    >>> played = rollout(agent, make_cartpole(max_episode_steps=20), seed=1)
+    >>> 1 <= played.steps <= 20, played.frames
+    (True, [])
+    """
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    frames: list[np.ndarray] = []
+    total, steps, terminated, truncated = 0.0, 0, False, False
+    try:
+        with torch_threads(1):
+            state, _ = env.reset(seed=int(seed))
+            if render_every:
+                frames.append(env.render())
+            while not (terminated or truncated):
+                state, reward, terminated, truncated, _ = env.step(agent.act(state, epsilon))
+                total += float(reward)
+                steps += 1
+                if render_every and (steps % render_every == 0 or terminated or truncated):
+                    frames.append(env.render())
+    finally:
+        env.close()
+    return Rollout(frames, total, steps, bool(terminated))

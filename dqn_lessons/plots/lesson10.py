@@ -12,7 +12,8 @@ agents playing.
 - :func:`runs_below_random`, :func:`describe_collapse` and :func:`plot_collapsed_runs`: the runs
   that ended worse than a random policy, and how they got there;
 - :func:`plot_score_strip` and :func:`step_size_reading`: any configs of one task side by side,
-  and what the learning-rate follow-up says (``SLOW_PER_CONFIGS``);
+  and what the learning-rate follow-up says (``SLOW_PER_CONFIGS``; the reading is defined in
+  :mod:`dqn_lessons.readings` and re-exported here);
 - :func:`short_run_config`, :func:`episode_returns`, :func:`play_episode`,
   :func:`plot_frame_strip`, :func:`plot_training_returns`: a short training run per task, and
   the trained agent playing.
@@ -32,10 +33,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from dqn_lessons.agent import torch_threads
+from dqn_lessons.agent import rollout
 from dqn_lessons.config import BEYOND_MEMORIES, DQNConfig, zoo_config
 from dqn_lessons.envs import make_env
 from dqn_lessons.memory import ClusterMemory
+from dqn_lessons.readings import FOLLOW_UP, step_size_reading  # re-exported (moved)
 from dqn_lessons.seeding import SeedLike, as_generator, child_seed
 from dqn_lessons.stats import Row, summarise
 from dqn_lessons.tasks import TASKS, normalise, random_policy_score
@@ -541,98 +543,6 @@ def plot_score_strip(
     return fig
 
 
-FOLLOW_UP = {
-    "rescue": ("lunarlander_per_lr4", "lunarlander_per"),
-    "residual": ("lunarlander_per_lr4", "lunarlander_uniform_lr4"),
-    "control": ("lunarlander_uniform_lr4", "lunarlander_uniform"),
-    "fair": ("lunarlander_per_lr4", "lunarlander_uniform"),
-}
-"""The learning-rate follow-up's four questions: the pairs of its planned family."""
-
-
-def step_size_reading(verdicts: Verdicts) -> str:
-    """What the learning-rate follow-up says, as a paragraph (Markdown) built from its verdicts.
-
-    The four comparisons of the follow-up's planned family (:data:`FOLLOW_UP`), decided by the
-    course's one rule with Holm over the four: prioritized replay at a quarter of the rate
-    against itself at the Zoo's rate (did the smaller step help?), against the uniform memory at
-    the same quarter rate (is prioritisation itself still worse?), that uniform memory against
-    the grid's (the control: what the smaller step does anyway), and prioritized replay at its
-    rate against uniform replay at the Zoo's (each memory at the step suited to it).
-
-    Args:
-        verdicts: :func:`~dqn_lessons.verdicts.planned_verdicts` over runs holding the four
-            configs (two runs or more each).
-
-    Raises:
-        ValueError: if one of the four comparisons was not decided.
-    """
-    decided = {key: verdicts.of(*pair) for key, pair in FOLLOW_UP.items()}
-    missing = [FOLLOW_UP[key] for key, verdict in decided.items() if verdict is None]
-    if missing:
-        raise ValueError(f"verdicts must hold the follow-up's comparisons, missing {missing}")
-    side = {
-        key: {"better": "gain", "worse": "loss"}.get(v.outcome, "cannot tell")
-        for key, v in decided.items()
-    }
-
-    def interval(key: str) -> str:
-        v = decided[key]
-        return (
-            f"{v.difference:+.1f} [{v.ci_bca[0]:+.1f}, {v.ci_bca[1]:+.1f}] "
-            f"(Holm-adjusted p = {v.p_adjusted:.3f})"
-        )
-
-    verb = {"gain": "**raised**", "loss": "**lowered**", "cannot tell": "changed"}
-    text = (
-        f"A quarter of the learning rate {verb[side['rescue']]} prioritized replay's mean score "
-        f"by {interval('rescue')}"
-    )
-    text += "." if side["rescue"] != "cannot tell" else ": the seeds cannot tell."
-    text += {
-        "gain": " At that same rate prioritized replay scores **higher** than uniform replay, ",
-        "loss": " At that same rate prioritized replay is **still worse** than uniform replay, ",
-        "cannot tell": " At that same rate the seeds **cannot tell** prioritized and uniform "
-        "replay apart, ",
-    }[side["residual"]]
-    text += f"{interval('residual')}; and the smaller rate itself {verb[side['control']]} the "
-    text += f"uniform memory's mean by {interval('control')} (the control)."
-    if side["rescue"] == "gain" and side["residual"] != "loss":
-        text += (
-            " On these seeds, then, the smaller step removes prioritized replay's loss: what one "
-            "alternative rate, chosen after the grid's result and run on the grid's seeds, can "
-            "support is that the loss is consistent with a step too large for prioritized "
-            "replay — not that the step is its only cause. Fresh seeds (`--first-seed 10`) would "
-            "test it. "
-        )
-        text += {
-            "gain": "Each memory at the step suited to it — prioritized replay at a quarter of "
-            "the rate, uniform replay at the Zoo's — prioritized replay scores higher: ",
-            "cannot tell": "Each memory at the step suited to it — prioritized replay at a "
-            "quarter of the rate, uniform replay at the Zoo's — the seeds cannot tell them "
-            "apart: ",
-            "loss": "Each memory at the step suited to it — prioritized replay at a quarter of "
-            "the rate, uniform replay at the Zoo's — uniform replay is still better: ",
-        }[side["fair"]]
-        text += f"{interval('fair')}."
-    elif side["rescue"] == "gain":
-        text += (
-            " The smaller step helps but does not close the gap: on these seeds the step size "
-            "explains part of prioritized replay's loss, not all of it."
-        )
-    elif side["residual"] == "loss":
-        text += (
-            " The step size does not explain prioritized replay's loss: at a quarter of the "
-            "rate it is still worse than uniform replay."
-        )
-    else:
-        text += (
-            " Neither comparison is decisive: these seeds cannot tell how much of prioritized "
-            "replay's loss is its step size."
-        )
-    return text
-
-
 def task_view(
     run_scores: Mapping[str, Sequence[float]],
     task: str,
@@ -762,30 +672,10 @@ def short_run_config(env_id: str, steps: int, seed: int = 0) -> DQNConfig:
 
 
 def _rollout(agent, env_id: str, seed: int, render_every: int | None, epsilon: float):
-    """One episode: (frames every ``render_every`` steps, return, length).
-
-    With one torch thread: a single state's forward is far too small to split, and on busy
-    cores a second thread only adds waiting (many times slower per step).
-    """
-    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    """One episode: (frames every ``render_every`` steps, return, length)."""
     env = make_env(env_id, render_mode="rgb_array" if render_every else None)
-    frames, total, steps = [], 0.0, 0
-    with torch_threads(1):
-        try:
-            state, _ = env.reset(seed=int(seed))
-            if render_every:
-                frames.append(env.render())
-            done = False
-            while not done:
-                state, reward, terminated, truncated, _ = env.step(agent.act(state, epsilon))
-                total += float(reward)
-                steps += 1
-                done = terminated or truncated
-                if render_every and (steps % render_every == 0 or done):
-                    frames.append(env.render())
-        finally:
-            env.close()
-    return frames, total, steps
+    played = rollout(agent, env, seed, render_every=render_every, epsilon=epsilon)
+    return played.frames, played.total_return, played.steps
 
 
 def _generator_state(agent):

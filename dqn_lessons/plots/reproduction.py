@@ -12,7 +12,7 @@ parts of that lesson that are code rather than prose:
 - :func:`paper_claims` / :func:`format_claims`: the paper's four claims, each with a verdict
   (:data:`HOLDS`, :data:`DOES_NOT_HOLD`, :data:`CANNOT_TELL` or :data:`NOT_TESTED`) computed
   from the planned verdicts of :mod:`dqn_lessons.verdicts`, so the lesson's prose never
-  hard-codes one;
+  hard-codes one (defined in :mod:`dqn_lessons.readings`, re-exported here);
 - :func:`run_costs` / :func:`format_costs` / :func:`grid_wall_time`: wall time and run-to-run
   spread per configuration, from the runs' metadata;
 - widget callbacks, plain functions of the widget values: :func:`compare_view` (the config
@@ -55,7 +55,15 @@ from dqn_lessons.plots.paper import (
     plot_average_scores,
     plot_running_average,
 )
-from dqn_lessons.verdicts import Verdict, Verdicts
+from dqn_lessons.readings import (  # re-exported: the prose verdicts live beside the statistics
+    CANNOT_TELL,
+    DOES_NOT_HOLD,
+    HOLDS,
+    NOT_TESTED,
+    Claim,
+    format_claims,
+    paper_claims,
+)
 
 __all__ = [
     "CANNOT_TELL",
@@ -79,15 +87,6 @@ __all__ = [
     "run_costs",
     "table1_rows",
 ]
-
-HOLDS = "holds"
-"""Verdict: the seeds support the claim (every interval on the claim's side)."""
-DOES_NOT_HOLD = "does not hold"
-"""Verdict: the seeds contradict the claim (an interval clearly on the other side)."""
-CANNOT_TELL = "cannot tell"
-"""Verdict: an interval includes "no difference" (0, or 0.5 for the probability)."""
-NOT_TESTED = "not tested"
-"""Verdict: the results hold no runs of a configuration the claim is about."""
 
 PAPER_ORDER = ("cl1", "modE", "quant", "rec4", "rec8", "norm4", "norm8")
 """The paper's configurations in the order of its Table 1."""
@@ -173,145 +172,6 @@ def _check_scores(name: str, values) -> np.ndarray:
     if array.ndim != 1 or array.size == 0 or not np.isfinite(array).all():
         raise ValueError(f"{name} must be a non-empty 1-D sequence of finite run scores")
     return array
-
-
-@dataclass(frozen=True)
-class Claim:
-    """One of the paper's claims and what the seeds say about it.
-
-    Attributes:
-        number: 1–4, in the order of lesson 08.
-        statement: the claim, e.g. ``"rec4 is below cl1"``.
-        verdict: :data:`HOLDS`, :data:`DOES_NOT_HOLD`, :data:`CANNOT_TELL` or :data:`NOT_TESTED`.
-        evidence: the numbers behind the verdict, one comparison per line.
-        comparisons: the :class:`~dqn_lessons.verdicts.Verdict` objects it was made from.
-    """
-
-    number: int
-    statement: str
-    verdict: str
-    evidence: str
-    comparisons: tuple[Verdict, ...]
-
-    def __str__(self) -> str:
-        return f"({self.number}) {self.statement}: {self.verdict.upper()}\n{self.evidence}"
-
-
-# Per claim: its comparisons (variant, baseline), the outcomes that support each, and those
-# that contradict it. A "better" claim is contradicted by "no better" too: the seeds then rule
-# out a gain as large as the margin.
-_CLAIMS = (
-    (
-        1,
-        "norm8 has the best average score",
-        [(("norm8", "cl1"), {"better"}, {"worse", "no better"})]
-        + [
-            ((other, "norm8"), {"worse"}, {"better"})
-            for other in ("modE", "quant", "rec4", "rec8", "norm4")
-        ],
-    ),
-    (2, "rec4 is below cl1", [(("rec4", "cl1"), {"worse"}, {"better"})]),
-    (
-        3,
-        "rec8, norm4 and norm8 beat cl1",
-        [
-            ((name, "cl1"), {"better"}, {"worse", "no better"})
-            for name in ("rec8", "norm4", "norm8")
-        ],
-    ),
-    (
-        4,
-        "modE and quant are no better than cl1",
-        [((name, "cl1"), {"no better", "worse"}, {"better"}) for name in ("modE", "quant")],
-    ),
-)
-
-
-def _reason(verdict: Verdict, supports: set[str], against: set[str]) -> str:
-    if verdict.outcome in supports:
-        return "supports the claim"
-    if verdict.outcome in against:
-        return "contradicts the claim"
-    return "neither supports nor contradicts it"
-
-
-def paper_claims(verdicts: Verdicts) -> list[Claim]:
-    """The paper's four claims, each judged from the planned verdicts.
-
-    1. norm8 has the best average score (norm8 better than cl1, every other Table 1 variant
-       worse than norm8);
-    2. rec4 is below cl1;
-    3. rec8, norm4 and norm8 beat cl1;
-    4. modE and quant are no better than cl1 (non-superiority: "no better" or "worse" backs it,
-       "better" contradicts it).
-
-    Every comparison's verdict comes from :func:`dqn_lessons.verdicts.planned_verdicts` (the
-    one rule). A claim *holds* when every one of its comparisons supports it, *does not hold*
-    when one contradicts it, and otherwise the seeds *cannot tell*; a claim with none of its
-    comparisons decided is *not tested*, and one missing some can at best be "cannot tell".
-
-    Args:
-        verdicts: :func:`~dqn_lessons.verdicts.planned_verdicts` over every run loaded.
-
-    Returns:
-        Four :class:`Claim` objects, in the order above.
-
-    Raises:
-        ValueError: if ``verdicts`` is not a :class:`~dqn_lessons.verdicts.Verdicts`.
-
-    >>> from dqn_lessons.verdicts import planned_verdicts
-    >>> claims = paper_claims(planned_verdicts({"cl1": [230.0, 240.0, 250.0, 245.0],
-    ...                                         "rec4": [180.0, 190.0, 185.0, 175.0]}))
-    >>> [(claim.number, claim.verdict) for claim in claims]
-    [(1, 'not tested'), (2, 'holds'), (3, 'not tested'), (4, 'not tested')]
-    """
-    if not isinstance(verdicts, Verdicts):
-        raise ValueError(
-            "verdicts must be dqn_lessons.verdicts.planned_verdicts(...) over the runs, "
-            f"got {type(verdicts).__name__}"
-        )
-    claims = []
-    for number, statement, comparisons in _CLAIMS:
-        found, lines, missing = [], [], []
-        support = against = 0
-        for pair, supports, contradicts in comparisons:
-            verdict = verdicts.of(*pair)
-            if verdict is None:
-                missing.append(f"{pair[0]} against {pair[1]}")
-                continue
-            found.append(verdict)
-            support += verdict.outcome in supports
-            against += verdict.outcome in contradicts
-            lines.append(f"   - {verdict.sentence()}: {_reason(verdict, supports, contradicts)}")
-        if missing:
-            lines.append(f"   - not decided (no runs): {', '.join(missing)}")
-        if not found:
-            outcome = NOT_TESTED
-        elif against:
-            outcome = DOES_NOT_HOLD
-        elif support == len(comparisons):
-            outcome = HOLDS
-        else:
-            outcome = CANNOT_TELL
-        claims.append(Claim(number, statement, outcome, "\n".join(lines), tuple(found)))
-    return claims
-
-
-def format_claims(claims: Sequence[Claim]) -> str:
-    """The claims as Markdown: a bold verdict per claim, its numbers indented below.
-
-    >>> from dqn_lessons.verdicts import planned_verdicts
-    >>> verdicts = planned_verdicts({"cl1": [230.0, 240.0, 250.0], "rec4": [235.0, 245.0, 240.0]})
-    >>> print(format_claims(paper_claims(verdicts)).splitlines()[0])
-    1. norm8 has the best average score — **not tested**
-    """
-    claims = list(claims)
-    if not claims or not all(isinstance(c, Claim) for c in claims):
-        raise ValueError("claims must be a non-empty list of Claim (paper_claims)")
-    return "\n".join(
-        f"{c.number}. {c.statement} — **{c.verdict}**" + (f"\n{c.evidence}" if c.evidence else "")
-        for c in claims
-    )
 
 
 # --------------------------------------------------------------------------- costs

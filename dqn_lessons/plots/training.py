@@ -15,7 +15,6 @@ The ``*_view`` functions are widget callbacks: plain, fast functions of the slid
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -25,7 +24,7 @@ from matplotlib.animation import FuncAnimation
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from dqn_lessons.agent import torch_threads
+from dqn_lessons.agent import rollout
 from dqn_lessons.config import DQNConfig
 from dqn_lessons.envs import make_cartpole
 from dqn_lessons.train import train
@@ -469,34 +468,14 @@ def episode_view(result, episode: int, window: int = 100) -> Figure:
 
 
 def _greedy_rollout(agent, seed: int, max_steps: int, render_every: int | None):
-    """Play one greedy episode; return (steps, terminated, frames rendered every k steps).
-
-    With one torch thread: a single state's forward is far too small to split, and two
-    threads on busy cores were ten times slower (measured for lesson 10's agents).
-    """
-    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    """Play one greedy episode; return (steps, terminated, frames rendered every k steps)."""
     max_steps = _check_int("max_steps", max_steps)
     env = make_cartpole(
         max_episode_steps=int(max_steps),
         render_mode="rgb_array" if render_every is not None else None,
     )
-    frames: list[np.ndarray] = []
-    try:
-        with torch_threads(1):
-            state, _ = env.reset(seed=int(seed))
-            if render_every is not None:
-                frames.append(env.render())
-            steps, terminated, truncated = 0, False, False
-            while not (terminated or truncated):
-                state, _, terminated, truncated, _ = env.step(agent.act(state, 0.0))
-                steps += 1
-                if render_every is not None and (
-                    steps % render_every == 0 or terminated or truncated
-                ):
-                    frames.append(env.render())
-    finally:
-        env.close()
-    return steps, bool(terminated), frames
+    played = rollout(agent, env, seed, render_every=render_every)
+    return played.steps, played.terminated, played.frames
 
 
 def greedy_episode_length(agent, seed: int = 0, max_steps: int = 4000) -> int:
