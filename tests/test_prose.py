@@ -25,7 +25,7 @@ from prose.harness import ROOT, Sources, markdown_cells, spans, unmarked_numbers
 
 LESSONS = sorted(p.name[:2] for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
 # Lessons whose display maths was checked to stand in its own paragraphs (others: add yours).
-DISPLAY_MATHS_CHECKED = {"05", "06", "07"}
+DISPLAY_MATHS_CHECKED = {"05", "06", "07", "08", "09"}
 
 
 @pytest.fixture(scope="module")
