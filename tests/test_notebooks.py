@@ -134,3 +134,55 @@ def test_notebook_is_valid_nbformat(path):
     import nbformat
 
     nbformat.validate(nbformat.read(path, as_version=4))  # e.g. no cell ids before nbformat 4.5
+
+
+# A lesson of a learner's length (issue 23 §3): at most MAX_WORDS words of markdown a learner
+# reads before opening an answer, and at most MAX_GOALS learning goals.
+MAX_WORDS, MAX_GOALS = 3000, 6
+DETAILS = re.compile(r"<details>.*?</details>", re.S)
+TAG = re.compile(r"</?[A-Za-z][^>]*>")
+GOALS = re.compile(
+    r"\*\*Learning goals\.?\*\*[^\n]*\n+((?:[ \t]*(?:\d+[.)][ \t].*|[ \t]+\S.*)\n?)+)"
+)
+
+
+def lesson_words(cells) -> int:
+    """Whitespace-separated words of the markdown cells outside ``<details>`` blocks (the
+    collapsed answers), HTML tags (quote spans, ``<summary>``) not counted."""
+    text = "\n\n".join(source(c) for c in cells if c["cell_type"] == "markdown")
+    return len(TAG.sub(" ", DETAILS.sub(" ", text)).split())
+
+
+def learning_goals(cells) -> list[str]:
+    """The numbered items after the lesson's "**Learning goals.**" line (its first one)."""
+    for cell in cells:
+        found = cell["cell_type"] == "markdown" and GOALS.search(source(cell))
+        if found:
+            return re.findall(r"^[ \t]*\d+[.)][ \t](.*)$", found[1], re.M)
+    return []
+
+
+def test_the_length_measures_count_what_they_say():
+    cells = [
+        {"cell_type": "markdown", "source": "Two words <span data-quote='x'>and three</span>"},
+        {"cell_type": "markdown", "source": "<details><summary>A</summary>not counted</details>"},
+        {"cell_type": "code", "source": "not counted either"},
+        {"cell_type": "markdown", "source": "**Learning goals.** You can\n\n1. one;\n2. two,\n   on"
+         " two lines;\n\nThen prose.\n\n1. not a goal"},
+    ]  # fmt: skip
+    assert lesson_words(cells) == 4 + 17
+    assert learning_goals(cells) == ["one;", "two,"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_lesson_length_and_goals(path):
+    cells = load(path)["cells"]
+    words, goals = lesson_words(cells), learning_goals(cells)
+    assert goals, f"{path.name}: no numbered list after '**Learning goals.**'"
+    assert len(goals) <= MAX_GOALS, (
+        f"{path.name}: {len(goals)} learning goals (at most {MAX_GOALS})"
+    )
+    assert words <= MAX_WORDS, (
+        f"{path.name}: {words} words of markdown outside the <details> answers (at most "
+        f"{MAX_WORDS}): move fidelity minutiae to docs/fidelity.md, cut repetition"
+    )
