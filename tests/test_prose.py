@@ -25,7 +25,7 @@ from prose.harness import ROOT, Sources, markdown_cells, spans, unmarked_numbers
 
 LESSONS = sorted(p.name[:2] for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
 # Lessons whose display maths was checked to stand in its own paragraphs (others: add yours).
-DISPLAY_MATHS_CHECKED = {"05", "06", "07", "08", "09"}
+DISPLAY_MATHS_CHECKED = {"05", "06", "07", "08", "09", "10", "11"}
 
 
 @pytest.fixture(scope="module")
@@ -173,8 +173,11 @@ def test_find_names_what_is_missing(sources):
 
 
 def test_cells_by_index_or_id(sources):
-    by_id = [n for n in LESSONS if any(c.get("id") for c in sources.executed(n).cells)]
-    no_id = [n for n in LESSONS if n not in by_id]
+    # a lesson new since the last full-budget execution has no executed copy yet (lesson 11, split
+    # off lesson 10 in issue 23, until `python -m dqn_lessons site` re-executes the lessons)
+    executed = [n for n in LESSONS if list((ROOT / "site" / "executed").glob(f"{n}_*.ipynb"))]
+    by_id = [n for n in executed if any(c.get("id") for c in sources.executed(n).cells)]
+    no_id = [n for n in executed if n not in by_id]
     for lesson in by_id[:1]:
         cell = sources.executed(lesson).cells[1]
         assert sources.cell(lesson, cell.id) is sources.cell(lesson, 1)
