@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from .config import DQNConfig
+from .config import LOSSES, DQNConfig
 from .memory import Batch
 from .networks import QNetwork
 from .seeding import child_seed
@@ -105,7 +105,7 @@ def td_loss(td_errors: torch.Tensor, kind: str) -> torch.Tensor:
         return torch.nn.functional.smooth_l1_loss(
             td_errors, torch.zeros_like(td_errors), reduction="none", beta=1.0
         )
-    raise ValueError(f"loss must be one of ('mse', 'huber'), got {kind!r}")
+    raise ValueError(f"loss must be one of {LOSSES}, got {kind!r}")
 
 
 def apply_gradient_step(learner, loss: torch.Tensor) -> None:

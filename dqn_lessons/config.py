@@ -19,7 +19,11 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from .envs import ENVIRONMENTS
-from .memory import QUANTILE_BINNINGS
+from .exploration import EXPLORATIONS
+from .exploration import MODES as EPSILON_MODES
+from .exploration import RULES as EPSILON_RULES
+from .memory import DISTANCE_SCALINGS, DISTANCES_ON, MEMORIES, QUANTILE_BINNINGS, WEIGHTINGS
+from .validation import check_choice, check_int, check_real
 
 __all__ = [
     "DQNConfig",
@@ -40,16 +44,15 @@ __all__ = [
     "EPSILON_RULES",
 ]
 
-MEMORIES = ("uniform", "quantile", "cluster", "prioritized")
-WEIGHTINGS = ("uniform", "normalised", "reciprocal")
-DISTANCES = ("transition", "state")
-DISTANCE_SCALINGS = ("none", "standardised")
-BINNINGS = QUANTILE_BINNINGS  # defined once, beside QuantileMemory
-EXPLORATIONS = ("epsilon", "modified", "linear")
-EPSILON_MODES = ("linear", "geometric")
-EPSILON_RULES = ("text", "code")
+# Each set of allowed values is defined once, beside the class that implements its choices
+# (imported above). INITS and LOSSES are defined here, and the network and the agent import them
+# (defining them beside those would make this module load torch).
+DISTANCES = DISTANCES_ON
+BINNINGS = QUANTILE_BINNINGS
 INITS = ("he_uniform", "torch_default")
+"""Initial weights of the Q-network (:class:`~dqn_lessons.networks.QNetwork`)."""
 LOSSES = ("mse", "huber")
+"""The TD loss of :func:`~dqn_lessons.agent.td_loss`."""
 
 
 @dataclass(frozen=True)
@@ -218,44 +221,44 @@ class DQNConfig:
     (needs ``target_update > 0``)."""
 
     def __post_init__(self) -> None:
-        _check_int("seed", self.seed, 0)
-        _check_int("episodes", self.episodes, 1)
+        check_int("seed", self.seed, 0)
+        check_int("episodes", self.episodes, 1)
         if self.max_steps is not None:
-            _check_int("max_steps", self.max_steps, 1)
+            check_int("max_steps", self.max_steps, 1)
         if self.score_below_epsilon is not None:
-            _check_float("score_below_epsilon", self.score_below_epsilon, 0.0, 1.0)
+            check_real("score_below_epsilon", self.score_below_epsilon, 0.0, 1.0)
             if self.score_below_epsilon < self.epsilon_min:
                 raise ValueError(
                     f"score_below_epsilon must be >= epsilon_min ({self.epsilon_min}), "
                     f"got {self.score_below_epsilon}: scoring would never begin"
                 )
-        _check_int("max_episode_steps", self.max_episode_steps, 1)
+        check_int("max_episode_steps", self.max_episode_steps, 1)
         if self.score_last_episodes is not None:
-            _check_int("score_last_episodes", self.score_last_episodes, 1)
-        _check_int("memory_size", self.memory_size, 1)
-        _check_int("batch_size", self.batch_size, 1)
-        _check_int("n_clusters", self.n_clusters, 1, self.memory_size)
-        _check_int("learning_starts", self.learning_starts, 1, self.memory_size)
-        _check_int("train_every", self.train_every, 1)
-        _check_int("gradient_steps", self.gradient_steps, 1)
-        _check_int("epsilon_decay_steps", self.epsilon_decay_steps, 1)
-        _check_choice("env_id", self.env_id, ENVIRONMENTS)
-        _check_choice("loss", self.loss, LOSSES)
-        _check_choice("distance_scaling", self.distance_scaling, DISTANCE_SCALINGS)
+            check_int("score_last_episodes", self.score_last_episodes, 1)
+        check_int("memory_size", self.memory_size, 1)
+        check_int("batch_size", self.batch_size, 1)
+        check_int("n_clusters", self.n_clusters, 1, self.memory_size)
+        check_int("learning_starts", self.learning_starts, 1, self.memory_size)
+        check_int("train_every", self.train_every, 1)
+        check_int("gradient_steps", self.gradient_steps, 1)
+        check_int("epsilon_decay_steps", self.epsilon_decay_steps, 1)
+        check_choice("env_id", self.env_id, ENVIRONMENTS)
+        check_choice("loss", self.loss, LOSSES)
+        check_choice("distance_scaling", self.distance_scaling, DISTANCE_SCALINGS)
         if self.max_grad_norm is not None:
-            _check_float("max_grad_norm", self.max_grad_norm, 0.0, math.inf, low_open=True)
-        _check_int("per_beta_steps", self.per_beta_steps, 0)
-        _check_float("per_alpha", self.per_alpha, 0.0, math.inf)
-        _check_float("per_beta", self.per_beta, 0.0, 1.0)
-        _check_int("target_update", self.target_update, 0)
-        _check_choice("memory", self.memory, MEMORIES)
-        _check_choice("weighting", self.weighting, WEIGHTINGS)
-        _check_choice("distance_on", self.distance_on, DISTANCES)
-        _check_choice("quantile_binning", self.quantile_binning, BINNINGS)
-        _check_choice("exploration", self.exploration, EXPLORATIONS)
-        _check_choice("epsilon_mode", self.epsilon_mode, EPSILON_MODES)
-        _check_choice("epsilon_rule", self.epsilon_rule, EPSILON_RULES)
-        _check_choice("init", self.init, INITS)
+            check_real("max_grad_norm", self.max_grad_norm, 0.0, math.inf, low_open=True)
+        check_int("per_beta_steps", self.per_beta_steps, 0)
+        check_real("per_alpha", self.per_alpha, 0.0, math.inf)
+        check_real("per_beta", self.per_beta, 0.0, 1.0)
+        check_int("target_update", self.target_update, 0)
+        check_choice("memory", self.memory, MEMORIES)
+        check_choice("weighting", self.weighting, WEIGHTINGS)
+        check_choice("distance_on", self.distance_on, DISTANCES)
+        check_choice("quantile_binning", self.quantile_binning, BINNINGS)
+        check_choice("exploration", self.exploration, EXPLORATIONS)
+        check_choice("epsilon_mode", self.epsilon_mode, EPSILON_MODES)
+        check_choice("epsilon_rule", self.epsilon_rule, EPSILON_RULES)
+        check_choice("init", self.init, INITS)
         _check_read_only_where_it_matters(self)
         if self.double_dqn and self.target_update == 0:
             raise ValueError("double_dqn=True needs a target network: set target_update >= 1")
@@ -270,14 +273,14 @@ class DQNConfig:
             raise ValueError(
                 f"hidden_sizes must be a non-empty tuple of ints >= 1, got {self.hidden_sizes!r}"
             )
-        _check_float("gamma", self.gamma, 0.0, 1.0)
-        _check_float("learning_rate", self.learning_rate, 0.0, math.inf, low_open=True)
+        check_real("gamma", self.gamma, 0.0, 1.0)
+        check_real("learning_rate", self.learning_rate, 0.0, math.inf, low_open=True)
         if self.final_reward is not None:
-            _check_float("final_reward", self.final_reward, -math.inf, math.inf)
+            check_real("final_reward", self.final_reward, -math.inf, math.inf)
         for name in ("epsilon_start", "epsilon_min", "epsilon_max"):
-            _check_float(name, getattr(self, name), 0.0, 1.0)
-        _check_float("epsilon_decay", self.epsilon_decay, 0.0, 1.0, high_open=True)
-        _check_float("epsilon_increment", self.epsilon_increment, 0.0, math.inf)
+            check_real(name, getattr(self, name), 0.0, 1.0)
+        check_real("epsilon_decay", self.epsilon_decay, 0.0, 1.0, high_open=True)
+        check_real("epsilon_increment", self.epsilon_increment, 0.0, math.inf)
         if self.epsilon_min > self.epsilon_start:
             raise ValueError(
                 f"epsilon_min must be <= epsilon_start ({self.epsilon_start}), "
@@ -343,29 +346,6 @@ def _check_read_only_where_it_matters(config: DQNConfig) -> None:
             f"(which {'reads' if len(readers) == 1 else 'read'} it); got {name}={value!r} with "
             f"{chooser}={chosen!r}"
         )
-
-
-def _check_int(name: str, value, low: int, high: int | None = None) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{name} must be an int, got {value!r}")
-    if value < low or (high is not None and value > high):
-        allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
-        raise ValueError(f"{name} must be {allowed}, got {value}")
-
-
-def _check_float(
-    name: str, value, low: float, high: float, low_open: bool = False, high_open: bool = False
-) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if value < low or value > high or (low_open and value == low) or (high_open and value == high):
-        left, right = "(" if low_open else "[", ")" if high_open else "]"
-        raise ValueError(f"{name} must be in {left}{low}, {high}{right}, got {value}")
-
-
-def _check_choice(name: str, value, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
 
 
 _CL1 = DQNConfig(name="cl1")

@@ -39,11 +39,30 @@ All follow the same protocol, called by the training loop:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import NamedTuple
 
-__all__ = ["EpsilonGreedy", "LinearEpsilonGreedy", "ModifiedEpsilonGreedy"]
+import numpy as np
 
+__all__ = [
+    "DEMO_EPISODE_LENGTHS",
+    "EXPLORATIONS",
+    "EpsilonGreedy",
+    "EpsilonTrace",
+    "LinearEpsilonGreedy",
+    "ModifiedEpsilonGreedy",
+    "demo_episode_lengths",
+    "epsilon_schedule",
+]
+
+EXPLORATIONS = ("epsilon", "modified", "linear")
+"""The schedules a config can ask for (``DQNConfig.exploration``): :class:`EpsilonGreedy`,
+:class:`ModifiedEpsilonGreedy`, :class:`LinearEpsilonGreedy`."""
 MODES = ("linear", "geometric")
+"""How :class:`ModifiedEpsilonGreedy` rises (``mode``; ``DQNConfig.epsilon_mode``)."""
 RULES = ("text", "code")
+"""When :class:`ModifiedEpsilonGreedy` rises and where it returns (``rule``;
+``DQNConfig.epsilon_rule``)."""
 
 
 def _check_probability(name: str, value: float) -> float:
@@ -288,3 +307,189 @@ class ModifiedEpsilonGreedy(EpsilonGreedy):
         self._episodes += 1
         self._raised = self._base
         self.epsilon = self._base
+
+
+# ----------------------------------------------------------------------------------------------
+# A schedule driven through made-up episodes (lesson 04's figures and check)
+# ----------------------------------------------------------------------------------------------
+
+MAX_TRACE_STEPS = 2_000_000
+"""Longest trace :func:`epsilon_schedule` accepts (a Python loop: about 1 s per million steps)."""
+
+
+def demo_episode_lengths(episodes: int = 40, seed: int = 3) -> np.ndarray:
+    """A made-up but plausible run: episodes that get longer, with some failures in between.
+
+    Used by the widget so that every redraw shows the same episodes. About 14 000 steps in all
+    with the defaults, enough for the paper's base ε (decay 0.001) to reach its minimum.
+
+    Args:
+        episodes: how many episodes (an int >= 1).
+        seed: seed of the made-up lengths.
+
+    Returns:
+        ``(episodes,)`` int64 lengths, each >= 10.
+
+    >>> demo_episode_lengths(5).shape
+    (5,)
+    """
+    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    rng = np.random.default_rng(seed)
+    trend = 30.0 + 15.0 * np.arange(episodes)  # the agent improves ...
+    noise = rng.lognormal(mean=0.0, sigma=0.45, size=episodes)
+    failures = rng.random(episodes) < 0.25  # ... but a quarter of the episodes fail early
+    lengths = np.where(failures, 0.25, 1.0) * trend * noise
+    return np.maximum(10, lengths.round()).astype(np.int64)
+
+
+DEMO_EPISODE_LENGTHS = demo_episode_lengths()
+"""The episode lengths behind :func:`modified_epsilon_view` (``demo_episode_lengths()``)."""
+
+
+class EpsilonTrace(NamedTuple):
+    """What :func:`epsilon_schedule` recorded (``T`` steps over ``E`` episodes).
+
+    Attributes:
+        epsilons: ``(T,)`` float64, the ε returned by ``step`` at every step.
+        base: ``(T,)`` float64, the plain decaying ε at every step (the modified schedule's
+            ``base_epsilon`` before the step; equal to ``epsilons`` for the plain schedule).
+        episode: ``(T,)`` int64, the episode each step belongs to.
+        steps_in_episode: ``(T,)`` int64, the argument passed to ``step`` (0 at an episode's
+            first step).
+        averages: ``(E,)`` float64, the running average score the schedule held when each
+            episode began (``nan`` before the first completed episode, and for the plain
+            schedule, which keeps none).
+        crossings: ``(E,)`` int64, the global step index of the first step at which the
+            episode had lasted longer than that average (-1 if it never did).
+        episode_starts: ``(E,)`` int64, the global step index of each episode's first step.
+    """
+
+    epsilons: np.ndarray
+    base: np.ndarray
+    episode: np.ndarray
+    steps_in_episode: np.ndarray
+    averages: np.ndarray
+    crossings: np.ndarray
+    episode_starts: np.ndarray
+
+
+def _check_lengths(episode_lengths) -> np.ndarray:
+    try:
+        lengths = np.asarray(episode_lengths)
+    except (TypeError, ValueError) as error:  # ragged input
+        raise ValueError("episode_lengths must be a 1-D sequence of ints >= 1") from error
+    if lengths.ndim != 1 or lengths.size == 0:
+        raise ValueError(
+            f"episode_lengths must be a non-empty 1-D sequence of ints >= 1, got shape "
+            f"{lengths.shape}"
+        )
+    if lengths.dtype.kind not in "iu" and not (
+        lengths.dtype.kind == "f" and np.isfinite(lengths).all() and (lengths % 1 == 0).all()
+    ):
+        raise ValueError(f"episode_lengths must hold ints >= 1, got {lengths.tolist()!r}")
+    lengths = lengths.astype(np.int64)
+    if (lengths < 1).any():
+        raise ValueError(f"episode_lengths must hold ints >= 1, got min {int(lengths.min())}")
+    if lengths.sum() > MAX_TRACE_STEPS:
+        raise ValueError(
+            f"episode_lengths must sum to at most {MAX_TRACE_STEPS:,} steps, got "
+            f"{int(lengths.sum()):,}"
+        )
+    return lengths
+
+
+def epsilon_schedule(
+    episode_lengths: Sequence[int],
+    *,
+    start: float = 1.0,
+    minimum: float = 0.001,
+    maximum: float = 0.1,
+    decay: float = 0.001,
+    increment: float = 0.001,
+    mode: str = "linear",
+    modified: bool = True,
+    prior_scores: Sequence[float] = (),
+    rule: str = "text",
+    scoring_margin: float = 0.01,
+) -> EpsilonTrace:
+    """Drive an exploration schedule through episodes of the given lengths and record ε.
+
+    Every step here is a *learning* step (the training loop only calls ``step`` once the
+    memory holds ``learning_starts`` transitions; before that every action is random).
+
+    Args:
+        episode_lengths: ``(E,)`` ints >= 1, the length (= score) of each episode in turn.
+        start, minimum, maximum, decay, increment, mode, rule, scoring_margin: the schedule's
+            parameters, passed unchanged to
+            :class:`ModifiedEpsilonGreedy` (or, with
+            ``modified=False``, ``start``, ``minimum`` and ``decay`` to
+            :class:`EpsilonGreedy`). ``rule="text"`` is the paper's
+            text, ``rule="code"`` its public code.
+        modified: the paper's modified schedule (True) or the plain one.
+        prior_scores: scores of episodes completed before the trace (given to
+            ``end_episode`` first), so the running average does not start empty -- like the
+            random-play episodes before learning begins, which call ``end_episode`` but no
+            ``step``.
+
+    Returns:
+        An :class:`EpsilonTrace`.
+
+    Raises:
+        ValueError: from the schedule's class for a bad parameter (naming it), or for bad
+            ``episode_lengths`` / ``prior_scores``.
+
+    >>> trace = epsilon_schedule([2, 2], start=1.0, minimum=0.25, decay=0.5, modified=False)
+    >>> trace.epsilons.tolist(), trace.episode.tolist()
+    ([1.0, 0.5, 0.25, 0.25], [0, 0, 1, 1])
+    """
+    lengths = _check_lengths(episode_lengths)
+    if modified:
+        schedule = ModifiedEpsilonGreedy(
+            start=start,
+            minimum=minimum,
+            maximum=maximum,
+            decay=decay,
+            increment=increment,
+            mode=mode,
+            rule=rule,
+            scoring_margin=scoring_margin,
+        )
+    else:
+        schedule = EpsilonGreedy(start=start, minimum=minimum, decay=decay)
+    code_rule = modified and rule == "code"
+    for score in np.atleast_1d(np.asarray(prior_scores, dtype=np.float64)).tolist():
+        schedule.end_episode(score)  # the class validates each score (finite)
+
+    total = int(lengths.sum())
+    epsilons = np.empty(total)
+    base = np.empty(total)
+    episode = np.repeat(np.arange(lengths.size), lengths)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+    steps_in_episode = np.arange(total) - np.repeat(starts, lengths)
+    averages = np.full(lengths.size, np.nan)
+    crossings = np.full(lengths.size, -1, dtype=np.int64)
+
+    position = 0
+    scored_steps = 0.0  # code rule: the steps of the scored episodes completed so far
+    scored_episodes = 0
+    for e, length in enumerate(lengths.tolist()):
+        average = getattr(schedule, "average_score", math.nan)
+        averages[e] = average
+        if code_rule:
+            if schedule.scoring:
+                # The code's test i > total / (e + 1), with i = t + 1 and total including the
+                # i steps so far, holds exactly when t >= floor(scored_steps / (scored + 1)).
+                first = math.floor(scored_steps / (scored_episodes + 1))
+                if first <= length - 1:
+                    crossings[e] = position + first
+                scored_steps += length
+                scored_episodes += 1
+        elif not math.isnan(average) and length - 1 > average:  # step(t) rises once t > average
+            crossings[e] = position + max(0, math.floor(average) + 1)
+        for t in range(length):
+            base[position] = schedule.base_epsilon
+            epsilons[position] = schedule.step(t)
+            position += 1
+        schedule.end_episode(length)
+    return EpsilonTrace(epsilons, base, episode, steps_in_episode, averages, crossings, starts)

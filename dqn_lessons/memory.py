@@ -57,14 +57,18 @@ same seed and the same additions give the same batches.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
 from dqn_lessons.seeding import SeedLike, as_generator
+from dqn_lessons.validation import check_choice, check_int, check_real, check_states
 
 __all__ = [
     "Batch",
+    "Memory",
+    "feature_coverage",
+    "memory_states",
     "ReplayMemory",
     "QuantileMemory",
     "ClusterMemory",
@@ -74,6 +78,10 @@ __all__ = [
     "reciprocal_weights",
     "largest_remainder_shares",
     "QUANTILE_BINNINGS",
+    "DISTANCE_SCALINGS",
+    "DISTANCES_ON",
+    "MEMORIES",
+    "WEIGHTINGS",
 ]
 
 
@@ -103,19 +111,32 @@ class Batch(NamedTuple):
     weights: np.ndarray | None = None
 
 
+@runtime_checkable
+class Memory(Protocol):
+    """What every replay memory here is: the type of :func:`dqn_lessons.train.build_memory`'s
+    result and of ``TrainResult.memory``.
+
+    :class:`ReplayMemory`, :class:`QuantileMemory`, :class:`ClusterMemory` and
+    :class:`PrioritizedMemory` all satisfy it (``isinstance(memory, Memory)`` checks the names);
+    only prioritized replay adds ``update_priorities``. ``sample`` takes the agent's current
+    ``state`` always; only the weighted cluster memories read it.
+    """
+
+    capacity: int
+
+    def __len__(self) -> int: ...
+
+    @property
+    def states(self) -> np.ndarray: ...
+
+    def add(self, state, action, reward, next_state, terminated) -> None: ...
+
+    def sample(self, batch_size: int, state=None) -> Batch: ...
+
+
 # ----------------------------------------------------------------------------------------------
 # Small shared helpers: validation and storage (composition, not inheritance).
 # ----------------------------------------------------------------------------------------------
-
-
-def _check_positive_int(value: object, name: str, upper: int | None = None) -> int:
-    """Return ``value`` as an int in [1, upper], else raise a ValueError naming ``name``."""
-    allowed = f"[1, {upper}]" if upper is not None else ">= 1"
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an int {allowed}, got {value!r}")
-    if value < 1 or (upper is not None and value > upper):
-        raise ValueError(f"{name} must be an int {allowed}, got {value}")
-    return int(value)
 
 
 def _check_state(state: object, state_dim: int, name: str = "state") -> np.ndarray:
@@ -238,7 +259,7 @@ def _check_sample_request(batch_size: object, stored: int, at_most_stored: bool 
     With ``at_most_stored`` (the uniform and prioritized ring buffers), a batch may not be
     larger than the number of ``stored`` transitions either.
     """
-    batch_size = _check_positive_int(batch_size, "batch_size")
+    batch_size = check_int("batch_size", batch_size, 1)
     if stored == 0:
         raise ValueError("cannot sample from an empty memory: add transitions first")
     if at_most_stored and batch_size > stored:
@@ -274,8 +295,8 @@ class ReplayMemory:
     """
 
     def __init__(self, capacity: int, state_dim: int, seed: SeedLike = None) -> None:
-        self.capacity = _check_positive_int(capacity, "capacity")
-        self.state_dim = _check_positive_int(state_dim, "state_dim")
+        self.capacity = check_int("capacity", capacity, 1)
+        self.state_dim = check_int("state_dim", state_dim, 1)
         self._rng = as_generator(seed)
         self._storage = _Storage(self.capacity, self.state_dim)
         self._next_slot = 0  # where the next transition goes
@@ -345,6 +366,11 @@ def _bins_per_feature(batch_size: int, state_dim: int) -> np.ndarray:
     return bins
 
 
+MEMORIES = ("uniform", "quantile", "cluster", "prioritized")
+"""The replay memories a config can ask for (``DQNConfig.memory``): :class:`ReplayMemory`,
+:class:`QuantileMemory`, :class:`ClusterMemory`, :class:`PrioritizedMemory`
+(:func:`dqn_lessons.train.build_memory` maps each name to its class)."""
+
 QUANTILE_BINNINGS = ("rank", "width", "width_fallback")
 """How :class:`QuantileMemory` cuts a feature into bins: equal-count ranks (the course's),
 equal width with empty bins refilled, or equal width with the paper's code's fall back."""
@@ -406,10 +432,9 @@ class QuantileMemory:
     def __init__(
         self, capacity: int, state_dim: int, seed: SeedLike = None, binning: str = "rank"
     ) -> None:
-        if binning not in QUANTILE_BINNINGS:
-            raise ValueError(f"binning must be one of {QUANTILE_BINNINGS}, got {binning!r}")
-        self.capacity = _check_positive_int(capacity, "capacity")
-        self.state_dim = _check_positive_int(state_dim, "state_dim")
+        check_choice("binning", binning, QUANTILE_BINNINGS)
+        self.capacity = check_int("capacity", capacity, 1)
+        self.state_dim = check_int("state_dim", state_dim, 1)
         self.binning = binning
         self._rng = as_generator(seed)
         self._storage = _Storage(self.capacity, self.state_dim)
@@ -700,9 +725,12 @@ def _largest_remainder_shares(weights: np.ndarray, total: int) -> np.ndarray:
 # Cluster memory (paper §III-E, §III-F)
 # ----------------------------------------------------------------------------------------------
 
-_WEIGHTINGS = ("uniform", "normalised", "reciprocal")
-_DISTANCES_ON = ("transition", "state")
-_DISTANCE_SCALINGS = ("none", "standardised")
+WEIGHTINGS = ("uniform", "normalised", "reciprocal")
+"""How a :class:`ClusterMemory` shares a batch among its clusters (``weighting``)."""
+DISTANCES_ON = ("transition", "state")
+"""What a :class:`ClusterMemory` measures a new transition's distance on (``distance_on``)."""
+DISTANCE_SCALINGS = ("none", "standardised")
+"""Raw or standardised features for a :class:`ClusterMemory`'s distances (``distance_scaling``)."""
 
 
 class ClusterMemory:
@@ -788,17 +816,12 @@ class ClusterMemory:
         seed: SeedLike = None,
         distance_scaling: str = "none",
     ) -> None:
-        capacity = _check_positive_int(capacity, "capacity")
-        self.state_dim = _check_positive_int(state_dim, "state_dim")
-        self.n_clusters = _check_positive_int(n_clusters, "n_clusters", upper=capacity)
-        if weighting not in _WEIGHTINGS:
-            raise ValueError(f"weighting must be one of {_WEIGHTINGS}, got {weighting!r}")
-        if distance_on not in _DISTANCES_ON:
-            raise ValueError(f"distance_on must be one of {_DISTANCES_ON}, got {distance_on!r}")
-        if distance_scaling not in _DISTANCE_SCALINGS:
-            raise ValueError(
-                f"distance_scaling must be one of {_DISTANCE_SCALINGS}, got {distance_scaling!r}"
-            )
+        capacity = check_int("capacity", capacity, 1)
+        self.state_dim = check_int("state_dim", state_dim, 1)
+        self.n_clusters = check_int("n_clusters", n_clusters, 1, capacity)
+        check_choice("weighting", weighting, WEIGHTINGS)
+        check_choice("distance_on", distance_on, DISTANCES_ON)
+        check_choice("distance_scaling", distance_scaling, DISTANCE_SCALINGS)
         self.weighting = weighting
         self.distance_on = distance_on
         self.distance_scaling = distance_scaling
@@ -996,23 +1019,6 @@ class ClusterMemory:
 # ----------------------------------------------------------------------------------------------
 
 
-def _check_real(
-    value: object, name: str, low: float, high: float = math.inf, low_inclusive: bool = True
-) -> float:
-    """Return ``value`` as a finite float in [low, high] (or (low, high]), else a ValueError."""
-    if math.isinf(high):
-        allowed = f"{'>=' if low_inclusive else '>'} {low}"
-    else:
-        allowed = f"in {'[' if low_inclusive else '('}{low}, {high}]"
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise ValueError(f"{name} must be a number {allowed}, got {value!r}")
-    number = float(value)
-    above_low = number >= low if low_inclusive else number > low
-    if not (math.isfinite(number) and above_low and number <= high):
-        raise ValueError(f"{name} must be a finite number {allowed}, got {value!r}")
-    return number
-
-
 class SumTree:
     """A binary tree over preallocated arrays in which every node holds the sum of its leaves.
 
@@ -1046,7 +1052,7 @@ class SumTree:
     """
 
     def __init__(self, capacity: int) -> None:
-        self.capacity = _check_positive_int(capacity, "capacity")
+        self.capacity = check_int("capacity", capacity, 1)
         self.leaves = 1 << (self.capacity - 1).bit_length()  # the next power of two
         self.depth = self.leaves.bit_length() - 1  # levels below the root: leaves = 2**depth
         self._nodes = np.zeros(2 * self.leaves, dtype=np.float64)
@@ -1234,10 +1240,10 @@ class PrioritizedMemory:
         epsilon: float = 1e-6,
         seed: SeedLike = None,
     ) -> None:
-        self.capacity = _check_positive_int(capacity, "capacity")
-        self.state_dim = _check_positive_int(state_dim, "state_dim")
-        self.alpha = _check_real(alpha, "alpha", 0.0)
-        self.initial_beta = _check_real(beta, "beta", 0.0, 1.0)
+        self.capacity = check_int("capacity", capacity, 1)
+        self.state_dim = check_int("state_dim", state_dim, 1)
+        self.alpha = check_real("alpha", alpha, 0.0)
+        self.initial_beta = check_real("beta", beta, 0.0, 1.0)
         if (
             isinstance(beta_steps, (bool, np.bool_))
             or not isinstance(beta_steps, (int, np.integer))
@@ -1245,7 +1251,7 @@ class PrioritizedMemory:
         ):
             raise ValueError(f"beta_steps must be an int >= 0, got {beta_steps!r}")
         self.beta_steps = int(beta_steps)
-        self.epsilon = _check_real(epsilon, "epsilon", 0.0, low_inclusive=False)
+        self.epsilon = check_real("epsilon", epsilon, 0.0, low_open=True)
         self._rng = as_generator(seed)
         self._storage = _Storage(self.capacity, self.state_dim)
         self._tree = SumTree(self.capacity)
@@ -1365,3 +1371,62 @@ class PrioritizedMemory:
             )
         self._tree._update_many(slots.astype(np.int64), priorities)
         self.max_priority = max(self.max_priority, float(priorities.max()))
+
+
+# ----------------------------------------------------------------------------------------------
+# What a memory holds, against what the agent saw (lessons 03 and 09; the multi-agent runs)
+# ----------------------------------------------------------------------------------------------
+
+
+def memory_states(memory) -> np.ndarray:
+    """The states ``s`` stored in a replay memory right now, one row per transition.
+
+    Every memory of this module has a ``states`` property; this checks the argument and
+    returns it. Order is storage order, not time order.
+
+    Args:
+        memory: a :class:`Memory`.
+
+    Returns:
+        ``(len(memory), d)`` float32, a copy.
+
+    >>> memory = ReplayMemory(capacity=2, state_dim=1, seed=0)
+    >>> for x in [1.0, 2.0, 3.0]:
+    ...     memory.add([x], action=0, reward=1.0, next_state=[x], terminated=False)
+    >>> sorted(memory_states(memory).ravel().tolist())
+    [2.0, 3.0]
+    """
+    if not isinstance(getattr(type(memory), "states", None), property):
+        raise ValueError(f"memory must be a dqn_lessons memory, got {type(memory).__name__}")
+    return np.asarray(memory.states, dtype=np.float32)
+
+
+def feature_coverage(memory_states, visited_states) -> np.ndarray:
+    """Per feature, the share of the visited range that the memory's range spans.
+
+    ``(max(memory) - min(memory)) / (max(visited) - min(visited))`` for each feature: 1 means
+    the memory still holds the extremes the agent has seen, a small number means it has
+    forgotten them (a feature that never varied counts as fully covered).
+
+    Args:
+        memory_states: ``(M, d)`` states stored in the memory.
+        visited_states: ``(N, d)`` every state visited during the run.
+
+    Returns:
+        ``(d,)`` float64 in [0, 1] (if the memory's states were visited).
+
+    >>> feature_coverage([[0.0, 5.0], [1.0, 5.0]], [[-1.0, 5.0], [3.0, 5.0]]).tolist()
+    [0.25, 1.0]
+    """
+    memory = check_states("memory_states", memory_states)
+    visited = check_states("visited_states", visited_states)
+    if memory.shape[1] != visited.shape[1]:
+        raise ValueError(
+            f"memory_states and visited_states must have the same number of features, got "
+            f"{memory.shape[1]} and {visited.shape[1]}"
+        )
+    visited_range = np.ptp(visited, axis=0)
+    memory_range = np.ptp(memory, axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        coverage = np.where(visited_range > 0, memory_range / visited_range, 1.0)
+    return coverage

@@ -48,7 +48,7 @@ from tqdm.auto import tqdm
 
 from .agent import DQNAgent, torch_threads
 from .config import DQNConfig
-from .plots.training import feature_coverage, memory_states
+from .memory import feature_coverage, memory_states
 from .seeding import as_generator, child_seed
 from .train import (
     EpisodeLog,

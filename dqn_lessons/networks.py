@@ -17,6 +17,9 @@ import math
 import torch
 from torch import nn
 
+from .config import INITS
+from .validation import check_choice
+
 __all__ = ["QNetwork"]
 
 
@@ -43,8 +46,7 @@ class QNetwork(nn.Module):
         generator: torch.Generator | None = None,
     ):
         super().__init__()
-        if init not in ("he_uniform", "torch_default"):
-            raise ValueError(f"init must be 'he_uniform' or 'torch_default', got {init!r}")
+        check_choice("init", init, INITS)
         if generator is None:
             raise ValueError("generator must be a torch.Generator (randomness is injected)")
         sizes = (int(state_dim), *map(int, hidden_sizes), int(n_actions))

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from dqn_lessons.checks import Checker, call
-from dqn_lessons.plots.exploration import DEMO_EPISODE_LENGTHS, epsilon_schedule
+from dqn_lessons.exploration import DEMO_EPISODE_LENGTHS, epsilon_schedule
 
 __all__ = ["check_text_rule", "check_code_rule"]
 

@@ -34,16 +34,19 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from dqn_lessons.memory import (
+    WEIGHTINGS,
     ClusterMemory,
     largest_remainder_shares,
+    memory_states,
     normalised_weights,
     reciprocal_weights,
 )
-from dqn_lessons.plots.training import CARTPOLE_FEATURES, memory_states
+from dqn_lessons.plots.training import CARTPOLE_FEATURES
 from dqn_lessons.train import Transitions
+from dqn_lessons.validation import check_choice, check_int
 
 __all__ = [
-    "WEIGHTINGS",
+    "WEIGHTINGS",  # defined beside ClusterMemory, re-exported
     "ClusterFill",
     "Transitions",
     "WeightGrid",
@@ -61,9 +64,6 @@ __all__ = [
     "weight_heatmap",
     "weighting_view",
 ]
-
-WEIGHTINGS = ("uniform", "normalised", "reciprocal")
-"""How a cluster memory shares a batch between its clusters (§III-E, §III-F)."""
 
 _ROUNDINGS = ("largest_remainder", "floor")
 
@@ -104,19 +104,8 @@ class WeightGrid(NamedTuple):
 # ----------------------------------------------------------------------------------------------
 
 
-def _check_int(name: str, value, low: int = 1, high: int | None = None) -> int:
-    allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an int {allowed}, got {value!r}")
-    if value < low or (high is not None and value > high):
-        raise ValueError(f"{name} must be an int {allowed}, got {value}")
-    return int(value)
-
-
 def _check_weighting(weighting) -> str:
-    if weighting not in WEIGHTINGS:
-        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
-    return weighting
+    return check_choice("weighting", weighting, WEIGHTINGS)
 
 
 def _check_weightings(weightings) -> list[str]:
@@ -237,12 +226,12 @@ def fill_cluster_memory(
     ([2, 4, 5], [[1, 1], [2, 1], [2, 1]])
     """
     transitions = _check_transitions(transitions)
-    capacity = _check_int("capacity", capacity)
-    n_clusters = _check_int("n_clusters", n_clusters, 1, capacity)
+    capacity = check_int("capacity", capacity, 1)
+    n_clusters = check_int("n_clusters", n_clusters, 1, capacity)
     n = transitions.actions.shape[0]
     if record_every is None:
         record_every = max(1, n // 200)
-    record_every = _check_int("record_every", record_every)
+    record_every = check_int("record_every", record_every, 1)
     memory = ClusterMemory(
         capacity,
         transitions.states.shape[1],
@@ -340,7 +329,7 @@ def batch_composition(
         (n_clusters,) int64 counts, 0 for clusters not opened yet.
     """
     memory = _check_memory(memory)
-    batch_size = _check_int("batch_size", batch_size)
+    batch_size = check_int("batch_size", batch_size, 1)
     weighting = memory.weighting if weighting is None else _check_weighting(weighting)
     if rounding not in _ROUNDINGS:
         raise ValueError(f"rounding must be one of {_ROUNDINGS}, got {rounding!r}")
@@ -389,7 +378,7 @@ def weight_heatmap(
     weighting = _check_weighting(weighting)
     fx, fy = _check_features(features, memory.state_dim)
     current = _check_current_state(current_state, memory.state_dim)
-    grid = _check_int("grid", grid, 2)
+    grid = check_int("grid", grid, 2)
     if extent is None:
         stored = memory_states(memory)
         extent = []
@@ -579,7 +568,7 @@ def plot_weight_heatmaps(
     memory = _check_memory(memory)
     weightings = _check_weightings(weightings)
     if cluster is not None:
-        cluster = _check_int("cluster", cluster, 0, _opened(memory) - 1)
+        cluster = check_int("cluster", cluster, 0, _opened(memory) - 1)
     current = _check_current_state(current_state, memory.state_dim)
     fig, axes = plt.subplots(
         1,

@@ -41,6 +41,7 @@ from dqn_lessons.readings import FOLLOW_UP, step_size_reading  # re-exported (mo
 from dqn_lessons.seeding import SeedLike, as_generator, child_seed
 from dqn_lessons.stats import Row, summarise
 from dqn_lessons.tasks import TASKS, normalise, random_policy_score
+from dqn_lessons.validation import check_int, check_real
 from dqn_lessons.verdicts import Verdicts, planned_verdicts, verdicts_of_rows
 
 from .paper import VERDICT_COLOURS
@@ -111,12 +112,6 @@ def _check_task(task: str) -> str:
     return task
 
 
-def _check_positive_int(name: str, value, low: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
-    return int(value)
-
-
 # ----------------------------------------------------------------------------------------------
 # The tasks
 # ----------------------------------------------------------------------------------------------
@@ -153,8 +148,8 @@ def task_overview(tasks: Sequence[str] = tuple(TASKS)) -> str:
 def plot_task_gallery(seed: int = 0, random_steps: int = 40, shrink: int = 2) -> Figure:
     """One frame of each task after ``random_steps`` random actions from a seeded reset."""
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-    random_steps = _check_positive_int("random_steps", random_steps, low=0)
-    shrink = _check_positive_int("shrink", shrink)
+    random_steps = check_int("random_steps", random_steps, 0)
+    shrink = check_int("shrink", shrink, 1)
     fig, axes = plt.subplots(1, len(TASKS), figsize=(4.2 * len(TASKS), 3.3), layout="constrained")
     rng = as_generator(seed)
     for ax, (task, spec) in zip(axes, TASKS.items(), strict=True):
@@ -188,7 +183,7 @@ def random_states(env_id: str, steps: int = 5000, seed: SeedLike = 0) -> np.ndar
     >>> random_states("MountainCar-v0", steps=300).shape
     (300, 2)
     """
-    steps = _check_positive_int("steps", steps)
+    steps = check_int("steps", steps, 1)
     rng = as_generator(seed)
     env = make_env(env_id)
     states = np.empty((steps, env.observation_space.shape[0]), dtype=np.float32)
@@ -416,7 +411,7 @@ def describe_collapse(name: str, run, window: int = 100) -> str:
     >>> print(describe_collapse("lunarlander_norm8", run, window=50))  # doctest: +ELLIPSIS
     lunarlander_norm8 seed 3: score -400.0 (random policy -163...); 120 episodes; best 50-episode mean -100.0 (episodes 1–50); TD loss peaks at 30× its mean over the first 50 learning episodes
     """
-    window = _check_positive_int("window", window)
+    window = check_int("window", window, 1)
     task = _task_of(name)
     floor = random_policy_score(TASKS[task].env_id)
     returns = np.asarray(run.scores, dtype=np.float64)
@@ -450,7 +445,7 @@ def plot_collapsed_runs(
     Raises:
         ValueError: if ``picked`` is empty.
     """
-    window = _check_positive_int("window", window)
+    window = check_int("window", window, 1)
     if not picked:
         raise ValueError("picked must hold at least one (name, run)")
     tasks = list(dict.fromkeys(_task_of(name) for name, _ in picked))
@@ -657,7 +652,7 @@ def short_run_config(env_id: str, steps: int, seed: int = 0) -> DQNConfig:
     >>> cfg.max_steps, cfg.learning_starts, cfg.learning_starts + cfg.epsilon_decay_steps
     (30000, 1000, 6000)
     """
-    steps = _check_positive_int("steps", steps)
+    steps = check_int("steps", steps, 1)
     zoo = zoo_config(env_id)
     fraction = (zoo.learning_starts + zoo.epsilon_decay_steps) / zoo.max_steps
     starts = max(zoo.batch_size, min(zoo.learning_starts, steps // 10))
@@ -685,9 +680,7 @@ def _generator_state(agent):
 
 
 def _check_epsilon(epsilon) -> float:
-    if isinstance(epsilon, bool) or not isinstance(epsilon, (int, float)) or not 0 <= epsilon <= 1:
-        raise ValueError(f"epsilon must be a number in [0, 1], got {epsilon!r}")
-    return float(epsilon)
+    return check_real("epsilon", epsilon, 0.0, 1.0)
 
 
 def play_episode(
@@ -714,8 +707,8 @@ def play_episode(
         ``(frames, return, length)``: a list of ``(H, W, 3)`` uint8 images, the episode's return
         and its number of steps.
     """
-    max_frames = _check_positive_int("max_frames", max_frames, low=2)
-    shrink = _check_positive_int("shrink", shrink)
+    max_frames = check_int("max_frames", max_frames, 2)
+    shrink = check_int("shrink", shrink, 1)
     epsilon = _check_epsilon(epsilon)
     start = _generator_state(agent)
     _, total, steps = _rollout(agent, env_id, seed, None, epsilon)
@@ -740,7 +733,7 @@ def plot_frame_strip(frames: Sequence[np.ndarray], title: str, n: int = 6) -> Fi
     """``n`` frames spread evenly over ``frames`` (first and last included), side by side."""
     if len(frames) == 0:
         raise ValueError("frames must hold at least one (H, W, 3) image, got none")
-    n = min(_check_positive_int("n", n), len(frames))
+    n = min(check_int("n", n, 1), len(frames))
     picks = np.unique(np.linspace(0, len(frames) - 1, n).round().astype(int))
     height, width = frames[0].shape[:2]
     fig, axes = plt.subplots(

@@ -27,7 +27,9 @@ from matplotlib.figure import Figure
 from dqn_lessons.agent import rollout
 from dqn_lessons.config import DQNConfig
 from dqn_lessons.envs import make_cartpole
+from dqn_lessons.memory import feature_coverage, memory_states  # re-exported (moved)
 from dqn_lessons.train import train
+from dqn_lessons.validation import check_int, check_states
 
 __all__ = [
     "CARTPOLE_FEATURES",
@@ -62,15 +64,6 @@ def _new_axes(ax: Axes | None, figsize: tuple[float, float] = (7.0, 4.0)) -> Axe
     return ax
 
 
-def _check_int(name: str, value, low: int = 1) -> int:
-    """``value`` as an int >= ``low``, else a ValueError naming ``name``."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
-    if value < low:
-        raise ValueError(f"{name} must be an int >= {low}, got {value}")
-    return int(value)
-
-
 def running_mean(x, window: int) -> np.ndarray:
     """Trailing mean of the last ``window`` values at every position (fewer at the start).
 
@@ -94,7 +87,7 @@ def running_mean(x, window: int) -> np.ndarray:
     >>> running_mean([], 3).tolist()
     []
     """
-    window = _check_int("window", window)
+    window = check_int("window", window, 1)
     values = np.asarray(x, dtype=np.float64)
     if values.ndim != 1:
         raise ValueError(f"x must be 1-D, got shape {values.shape}")
@@ -154,68 +147,6 @@ def plot_epsilon(epsilons, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def memory_states(memory) -> np.ndarray:
-    """The states ``s`` stored in a replay memory right now, one row per transition.
-
-    Every memory of :mod:`dqn_lessons.memory` has a ``states`` property; this checks the
-    argument and returns it. Order is storage order, not time order.
-
-    Args:
-        memory: a memory of :mod:`dqn_lessons.memory`.
-
-    Returns:
-        ``(len(memory), d)`` float32, a copy.
-
-    >>> from dqn_lessons.memory import ReplayMemory
-    >>> memory = ReplayMemory(capacity=2, state_dim=1, seed=0)
-    >>> for x in [1.0, 2.0, 3.0]:
-    ...     memory.add([x], action=0, reward=1.0, next_state=[x], terminated=False)
-    >>> sorted(memory_states(memory).ravel().tolist())
-    [2.0, 3.0]
-    """
-    if not isinstance(getattr(type(memory), "states", None), property):
-        raise ValueError(f"memory must be a dqn_lessons memory, got {type(memory).__name__}")
-    return np.asarray(memory.states, dtype=np.float32)
-
-
-def _check_states(states, name: str) -> np.ndarray:
-    array = np.asarray(states, dtype=np.float64)
-    if array.ndim != 2 or array.shape[0] == 0:
-        raise ValueError(f"{name} must be a non-empty (N, d) array, got shape {array.shape}")
-    return array
-
-
-def feature_coverage(memory_states, visited_states) -> np.ndarray:
-    """Per feature, the share of the visited range that the memory's range spans.
-
-    ``(max(memory) - min(memory)) / (max(visited) - min(visited))`` for each feature: 1 means
-    the memory still holds the extremes the agent has seen, a small number means it has
-    forgotten them (a feature that never varied counts as fully covered).
-
-    Args:
-        memory_states: ``(M, d)`` states stored in the memory.
-        visited_states: ``(N, d)`` every state visited during the run.
-
-    Returns:
-        ``(d,)`` float64 in [0, 1] (if the memory's states were visited).
-
-    >>> feature_coverage([[0.0, 5.0], [1.0, 5.0]], [[-1.0, 5.0], [3.0, 5.0]]).tolist()
-    [0.25, 1.0]
-    """
-    memory = _check_states(memory_states, "memory_states")
-    visited = _check_states(visited_states, "visited_states")
-    if memory.shape[1] != visited.shape[1]:
-        raise ValueError(
-            f"memory_states and visited_states must have the same number of features, got "
-            f"{memory.shape[1]} and {visited.shape[1]}"
-        )
-    visited_range = np.ptp(visited, axis=0)
-    memory_range = np.ptp(memory, axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        coverage = np.where(visited_range > 0, memory_range / visited_range, 1.0)
-    return coverage
-
-
 def plot_memory_histograms(
     memory_states,
     visited_states,
@@ -241,8 +172,8 @@ def plot_memory_histograms(
     Returns:
         The Figure.
     """
-    memory = _check_states(memory_states, "memory_states")
-    visited = _check_states(visited_states, "visited_states")
+    memory = check_states("memory_states", memory_states)
+    visited = check_states("visited_states", visited_states)
     d = visited.shape[1]
     if memory.shape[1] != d:
         raise ValueError(
@@ -250,7 +181,7 @@ def plot_memory_histograms(
         )
     if len(feature_names) != d:
         raise ValueError(f"feature_names must name all {d} features, got {len(feature_names)}")
-    bins = _check_int("bins", bins)
+    bins = check_int("bins", bins, 1)
     if axes is None:
         # a fixed layout: the constrained one doubles the drawing time of these log axes,
         # and this figure backs a slider (lesson 03) that should answer within a second
@@ -321,7 +252,7 @@ def memory_size_view(
     Raises:
         ValueError: if ``memory_size`` or ``at_step`` is out of range.
     """
-    visited = _check_states(visited_states, "visited_states")
+    visited = check_states("visited_states", visited_states)
     n = visited.shape[0]
     if isinstance(memory_size, (bool, np.bool_)) or not isinstance(memory_size, (int, np.integer)):
         raise ValueError(f"memory_size must be an int in [1, {n}], got {memory_size!r}")
@@ -364,7 +295,7 @@ def memory_size_run_view(
     Raises:
         ValueError: if ``memory_size`` is not an int >= ``config.batch_size``.
     """
-    memory_size = _check_int("memory_size", memory_size, low=config.batch_size)
+    memory_size = check_int("memory_size", memory_size, config.batch_size)
     run = replace(
         config,
         memory_size=memory_size,
@@ -469,7 +400,7 @@ def episode_view(result, episode: int, window: int = 100) -> Figure:
 
 def _greedy_rollout(agent, seed: int, max_steps: int, render_every: int | None):
     """Play one greedy episode; return (steps, terminated, frames rendered every k steps)."""
-    max_steps = _check_int("max_steps", max_steps)
+    max_steps = check_int("max_steps", max_steps, 1)
     env = make_cartpole(
         max_episode_steps=int(max_steps),
         render_mode="rgb_array" if render_every is not None else None,
@@ -508,9 +439,9 @@ def cartpole_frames(
     Returns:
         A list of ``(H, W, 3)`` uint8 arrays (CartPole renders 400 × 600 before shrinking).
     """
-    max_steps = _check_int("max_steps", max_steps)
-    max_frames = _check_int("max_frames", max_frames, low=2)
-    shrink = _check_int("shrink", shrink)
+    max_steps = check_int("max_steps", max_steps, 1)
+    max_frames = check_int("max_frames", max_frames, 2)
+    shrink = check_int("shrink", shrink, 1)
     # A first, unrendered pass finds the episode's length (greedy play and a seeded reset
     # repeat exactly), so the frames spread over the episode actually played.
     steps = _greedy_rollout(agent, seed, max_steps, render_every=None)[0]
@@ -533,7 +464,7 @@ def animate_frames(frames: Sequence[np.ndarray], fps: int = 30, title: str | Non
     """
     if len(frames) == 0:
         raise ValueError("frames must hold at least one (H, W, 3) image, got none")
-    fps = _check_int("fps", fps)
+    fps = check_int("fps", fps, 1)
     height, width = frames[0].shape[:2]
     fig, ax = plt.subplots(figsize=(width / 100, height / 100 + 0.4), layout="constrained")
     image = ax.imshow(frames[0])
