@@ -604,10 +604,13 @@ def family_summary(verdicts: Sequence[Verdict]) -> str:
     >>> family_summary(v)
     'better: a'
     """
+    # against one baseline a variant's name says it all; where the baselines differ within a
+    # family, every comparison is named by both of its configs
+    one_baseline = len({v.baseline for v in verdicts}) == 1
     parts = []
     for outcome in OUTCOMES:
         names = [
-            v.variant if v.baseline == verdicts[0].baseline else f"{v.variant} vs {v.baseline}"
+            v.variant if one_baseline else f"{v.variant} vs {v.baseline}"
             for v in verdicts
             if v.outcome == outcome
         ]

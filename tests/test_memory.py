@@ -276,6 +276,18 @@ def test_replay_batch_larger_than_memory_raises():
     assert len(memory.sample(10).rewards) == 10
 
 
+def test_replay_samples_with_replacement_as_docs_fidelity_says():
+    # docs/fidelity.md ("Sampling"): a batch of 64 from a full memory of 2000 repeats a
+    # transition with probability 1 - prod(1 - i/2000) over i < 64, about 0.64 ("two times in
+    # three"); the paper's code samples without replacement and never repeats one.
+    analytic = 1.0 - np.prod(1.0 - np.arange(64) / 2000)
+    assert round(analytic, 2) == 0.64
+    memory = ReplayMemory(2000, STATE_DIM, seed=0)
+    fill(memory, 2000)
+    repeats = [len(set(memory.sample(64).indices.tolist())) < 64 for _ in range(2000)]
+    assert abs(np.mean(repeats) - analytic) < 0.04  # 2000 batches: sd about 0.011
+
+
 def test_replay_indices_are_storage_slots():
     memory = ReplayMemory(8, STATE_DIM, seed=0)
     fill(memory, 20)

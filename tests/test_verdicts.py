@@ -11,9 +11,11 @@ from dqn_lessons.verdicts import (
     FAMILIES,
     FRESH_SEEDS_FROM,
     OUTCOMES,
+    Family,
     decide,
     decide_family,
     detectable_difference,
+    family_summary,
     holm,
     permutation_p_value,
     planned_verdicts,
@@ -189,3 +191,18 @@ def test_decide_pairs_rejects_a_bad_family(pairs):
 
     with pytest.raises(ValueError, match="pairs"):
         decide_pairs(SEPARATED, pairs)
+
+
+def test_a_family_against_several_baselines_names_both_configs_of_every_comparison():
+    a = np.arange(6.0)
+    scores = {"a": a, "b": a + 50.0, "c": a[::-1] + 0.5}
+    mixed = Family("mixed", (("b", "a"), ("c", "a"), ("b", "c")), None)
+    line = family_summary(
+        planned_verdicts(scores, families=(mixed,), n_resamples=500).families["mixed"]
+    )
+    assert line == "better: b vs a, b vs c; cannot tell: c vs a"
+    single = Family("single", (("b", "a"), ("c", "a")), None)
+    line = family_summary(
+        planned_verdicts(scores, families=(single,), n_resamples=500).families["single"]
+    )
+    assert line == "better: b; cannot tell: c"
