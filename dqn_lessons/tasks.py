@@ -204,7 +204,7 @@ def write_tasks_report(results, out_dir: str | os.PathLike) -> str:
     runs = sum(len(r) for r in results.values())
     steps = sum(run.steps for rs in results.values() for run in rs)
     lines = [
-        f"# Lesson 10: {runs} runs on {len(tables)} tasks ({steps:,} environment steps)",
+        f"# Lesson 11: {runs} runs on {len(tables)} tasks ({steps:,} environment steps)",
         "",
         f"Settings: {ZOO_SOURCE}; only the replay memory varies. Run score = mean return of the "
         "run's last 100 episodes; 95 % bootstrap CIs over seeds (BCa); IQM = interquartile "
@@ -268,7 +268,7 @@ def write_follow_up_report(results, out_dir: str | os.PathLike) -> str:
     steps = sum(run.steps for rs in results.values() for run in rs)
     config = next(iter(SLOW_PER_CONFIGS.values()))  # both differ only in the memory
     lines = [
-        f"# Lesson 10's follow-up: {runs} runs ({steps:,} environment steps)",
+        f"# Lesson 11's follow-up: {runs} runs ({steps:,} environment steps)",
         "",
         f"{config.env_id} with the grid's settings ({ZOO_SOURCE}) except the learning rate: "
         f"{config.learning_rate:g}, the Zoo's divided by {SLOW_PER_FACTOR}, as Schaul et al. (2016) lower it "
