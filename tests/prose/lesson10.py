@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
+
 from prose.harness import Sources
 
 LESSON = "10"
@@ -124,6 +126,8 @@ QUOTES = {
     # Try this 1 (cell 643869ac)
     "10.velocity_std_thousandths": velocity_in_thousandths,
     "10.position_std": lambda s: f"{feature_lines(s, 'MountainCar-v0')['position'][0]:.2f}",
+    # section 2: why Σx² − n·mean² loses every digit at a mean of 1e9 (squares near 1e18)
+    "10.float_spacing": lambda s: f"{np.spacing(1e18):.0f}",
     # Try this 3: LunarLander's memory over 8 clusters
     "10.lunar_memory": lambda s: f"{zoo('LunarLander-v3').memory_size:,}",
     "10.lunar_cluster_size": lambda s: str(zoo("LunarLander-v3").memory_size // BATCH_CLUSTERS),
