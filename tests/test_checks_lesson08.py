@@ -96,6 +96,10 @@ def normal_interval(scores, confidence=0.95, n_resamples=10_000, seed=0):
     return scores.mean() - half, scores.mean() + half
 
 
+def resamples_ignored(scores, confidence=0.95, n_resamples=10_000, seed=0):
+    return bootstrap_mean_ci(scores, confidence, 10_000, seed)
+
+
 def test_reference_bootstrap_passes(capsys):
     checks.check_bootstrap_ci(bootstrap_mean_ci)
     assert "all" in capsys.readouterr().out
@@ -105,19 +109,20 @@ def test_another_correct_bootstrap_passes():
     checks.check_bootstrap_ci(with_choice)
 
 
-@pytest.mark.parametrize(
-    ("wrong", "case", "hint"),
-    [
-        (without_replacement, "10 run scores", "WITHOUT replacement"),
-        (percentiles_of_scores, "10 run scores", "resample MEANS"),
-        (tail_not_halved, "10 run scores", "too narrow"),
-        (fixed_95, "8 skewed run scores, 90 %", "confidence"),
-        (unseeded, "the same seed twice", "default_rng(seed)"),
-        (seed_ignored, "another seed", "seed matters"),
-        (one_run_accepted, "a single run", "Raise ValueError"),
-        (normal_interval, "8 skewed run scores", "percentile"),
-    ],
-)
+BOOTSTRAP_MISTAKES = [
+    (without_replacement, "10 run scores", "WITHOUT replacement"),
+    (percentiles_of_scores, "10 run scores", "resample MEANS"),
+    (tail_not_halved, "10 run scores", "too narrow"),
+    (fixed_95, "8 skewed run scores, 90 %", "that is the 95 % interval"),
+    (normal_interval, "8 skewed run scores", "symmetric about the mean"),
+    (resamples_ignored, "a single resample", "use the `n_resamples` argument"),
+    (unseeded, "the same seed twice", "from the `seed` argument, once per call"),
+    (seed_ignored, "another seed", "seed matters"),
+    (one_run_accepted, "a single run", "Raise ValueError"),
+]
+
+
+@pytest.mark.parametrize(("wrong", "case", "hint"), BOOTSTRAP_MISTAKES)
 def test_wrong_bootstraps_are_rejected(wrong, case, hint):
     with pytest.raises(CheckFailed) as failure:
         checks.check_bootstrap_ci(wrong)
@@ -160,20 +165,34 @@ def iqm_exact_half(scores):
     return float(x[start : start + half].mean())
 
 
+def iqm_ceil(scores):
+    x = np.sort(np.asarray(scores, dtype=float))
+    cut = int(np.ceil(x.size / 4))
+    return float(x[cut : x.size - cut].mean()) if x.size > 2 * cut else float(x.mean())
+
+
+def iqm_one_end(scores):
+    x = np.sort(np.asarray(scores, dtype=float))
+    return float(x[x.size // 4 :].mean())
+
+
 def test_reference_iqm_passes():
     checks.check_iqm(interquartile_mean)
 
 
-@pytest.mark.parametrize(
-    ("wrong", "case", "hint"),
-    [
-        (np.mean, "10 unsorted runs", "nothing was cut"),
-        (iqm_not_sorted, "10 unsorted runs", "sort"),
-        (iqm_by_percentile, "10 unsorted runs", "np.percentile"),
-        (iqm_rounded, "7 runs", "not round"),
-        (iqm_exact_half, "10 unsorted runs", "the middle 6"),
-    ],
-)
+IQM_MISTAKES = [
+    (np.mean, "10 unsorted runs", "nothing was cut"),
+    (iqm_not_sorted, "10 unsorted runs", "the runs arrive in seed order"),
+    (iqm_by_percentile, "10 unsorted runs", "np.percentile"),
+    (iqm_rounded, "7 runs", "not round"),
+    (iqm_ceil, "10 unsorted runs", "not ceil"),
+    (iqm_exact_half, "10 unsorted runs", "the middle 6"),
+    (iqm_one_end, "10 unsorted runs", "cut from BOTH ends"),
+    (np.median, "10 unsorted runs", "that is the median"),
+]
+
+
+@pytest.mark.parametrize(("wrong", "case", "hint"), IQM_MISTAKES)
 def test_wrong_iqms_are_rejected(wrong, case, hint):
     with pytest.raises(CheckFailed) as failure:
         checks.check_iqm(wrong)
@@ -211,19 +230,36 @@ def paired(x, y):
     return float(np.mean(x > y) + 0.5 * np.mean(x == y))
 
 
+def divided_by_runs(x, y):
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    wins = (x[:, None] > y[None, :]).sum() + 0.5 * (x[:, None] == y[None, :]).sum()
+    return float(wins / x.size)
+
+
+def means_compared(x, y):
+    return float(np.mean(x) > np.mean(y))
+
+
 def test_reference_improvement_passes():
     checks.check_probability_of_improvement(probability_of_improvement)
 
 
-@pytest.mark.parametrize(
-    ("wrong", "case", "hint"),
-    [
-        (ties_ignored, "identical samples", "ties count half"),
-        (ties_as_wins, "identical samples", "half a win"),
-        (swapped, "every run of x better", "swapped"),
-        (paired, "every run of x worse: 2 runs against 3", "different lengths"),
-    ],
-)
+def paired_when_possible(x, y):
+    return paired(x, y) if len(x) == len(y) else probability_of_improvement(x, y)
+
+
+IMPROVEMENT_MISTAKES = [
+    (ties_ignored, "identical samples", "ties count half"),
+    (ties_as_wins, "identical samples", "half a win"),
+    (swapped, "every run of x better", "swapped"),
+    (paired, "every run of x worse: 2 runs against 3", "different lengths"),
+    (paired_when_possible, "not paired by seed", "the seeds are not paired"),
+    (divided_by_runs, "every run of x better", "number of PAIRS"),
+    (means_compared, "identical samples", "compare runs, not means"),
+]
+
+
+@pytest.mark.parametrize(("wrong", "case", "hint"), IMPROVEMENT_MISTAKES)
 def test_wrong_improvements_are_rejected(wrong, case, hint):
     with pytest.raises(CheckFailed) as failure:
         checks.check_probability_of_improvement(wrong)
@@ -231,13 +267,51 @@ def test_wrong_improvements_are_rejected(wrong, case, hint):
     assert case in message and hint in message, message
 
 
-def test_paired_runs_are_rejected_on_equal_sizes_too():
-    def paired_when_possible(x, y):
-        return paired(x, y) if len(x) == len(y) else probability_of_improvement(x, y)
+@pytest.mark.parametrize(
+    "catalogue",
+    [BOOTSTRAP_MISTAKES, IQM_MISTAKES, IMPROVEMENT_MISTAKES],
+    ids=["08.1", "08.2", "08.3"],
+)
+def test_each_catalogued_mistake_has_its_own_hint(catalogue):
+    hints = [hint for _, _, hint in catalogue]
+    assert len(catalogue) >= 5 and len(set(hints)) == len(hints)
+    for wrong, _, hint in catalogue:
+        others = [h for h in hints if h != hint]
+        check = {
+            id(BOOTSTRAP_MISTAKES): checks.check_bootstrap_ci,
+            id(IQM_MISTAKES): checks.check_iqm,
+            id(IMPROVEMENT_MISTAKES): checks.check_probability_of_improvement,
+        }[id(catalogue)]
+        with pytest.raises(CheckFailed) as failure:
+            check(wrong)
+        message = str(failure.value)
+        assert hint in message, (wrong.__name__, message)
+        if catalogue is not IQM_MISTAKES:
+            # 08.2 names every recipe that gives the same wrong value on the failing case (on
+            # 7 runs, round, ceil, "exactly n/2" and the percentile recipe all keep the
+            # middle 3), so only there may a message carry another mistake's hint as well
+            assert not [h for h in others if h in message], (wrong.__name__, message)
 
-    with pytest.raises(CheckFailed) as failure:
-        checks.check_probability_of_improvement(paired_when_possible)
-    assert "not paired by seed" in str(failure.value) and "all n·m pairs" in str(failure.value)
+
+def test_an_error_in_the_learners_code_shows_their_line():
+    def broken(x, y):
+        x = np.asarray(x)
+        return float(np.mean(x[:, None] > np.asarray(y)[None, :, None].T))  # a shape error
+
+    def raises_type_error(scores, confidence=0.95, n_resamples=10_000, seed=0):
+        if len(scores) < 2:
+            raise TypeError("one run")  # not the ValueError asked for
+        return bootstrap_mean_ci(scores, confidence, n_resamples, seed)
+
+    for check, function, line in (
+        (checks.check_probability_of_improvement, broken, "return float(np.mean("),
+        (checks.check_bootstrap_ci, raises_type_error, 'raise TypeError("one run")'),
+        (checks.check_iqm, lambda scores: scores.no_such_method(), "no_such_method"),
+    ):
+        with pytest.raises(CheckFailed) as failure:
+            check(function)
+        assert "your function raised" in str(failure.value), str(failure.value)
+        assert line in str(failure.value), str(failure.value)
 
 
 # --------------------------------------------------------------------------- unfinished

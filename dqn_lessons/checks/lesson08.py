@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from dqn_lessons.checks import Checker, ExerciseNotDone, call
+from dqn_lessons.checks import Checker, ExerciseNotDone, call, learner_line
 from dqn_lessons.stats import _improvement, iqm, mean_ci
 
 __all__ = ["check_bootstrap_ci", "check_iqm", "check_probability_of_improvement"]
@@ -60,15 +60,37 @@ def _pair(value) -> tuple[float, float] | None:
     return low, high
 
 
-def _bootstrap_hint(got: tuple[float, float], expected: tuple[float, float], scores) -> str:
-    """Name the likely mistake from the interval's width and place."""
+def _bootstrap_hint(
+    got: tuple[float, float],
+    expected: tuple[float, float],
+    scores,
+    confidence: float,
+    tolerance: float,
+) -> str:
+    """Name the likely mistake from the interval's width, place and symmetry."""
     width, want = got[1] - got[0], expected[1] - expected[0]
     raw = np.percentile(scores, [2.5, 97.5])
     if width < 0.05 * want:
         return (
             "your interval has (almost) no width: did you resample WITHOUT replacement "
-            "(a permutation has the same mean every time)? Draw n indices with replacement: "
-            "rng.integers(0, n, size=(n_resamples, n))."
+            "(a permutation has the same mean every time)? Each resample draws n indices "
+            "with replacement, so a run may appear twice or not at all."
+        )
+    if confidence != 0.95:
+        at_95 = mean_ci(scores, 0.95, 40_000, _CHECK_SEED, method="percentile")
+        if abs(got[0] - at_95.low) <= tolerance and abs(got[1] - at_95.high) <= tolerance:
+            return (
+                f"that is the 95 % interval, but this case asks for {confidence:.0%}: take the "
+                "tails from the `confidence` argument, not a fixed 95 %"
+            )
+    mean = float(np.mean(scores))
+    if math.isclose(mean - got[0], got[1] - mean, rel_tol=1e-3) and not math.isclose(
+        mean - expected[0], expected[1] - mean, rel_tol=0.05
+    ):
+        return (
+            "your interval is symmetric about the mean (a normal-theory mean ± z·s/√n?), "
+            "but this sample is skewed: the percentile interval takes its two ends from the "
+            "sorted resample means, so it is lopsided here"
         )
     if width > 1.8 * want and raw[1] - raw[0] > 1.8 * want:
         return (
@@ -84,8 +106,7 @@ def _bootstrap_hint(got: tuple[float, float], expected: tuple[float, float], sco
         )
     return (
         "resample n scores with replacement n_resamples times, average each resample, and "
-        "take the 100·(1 − confidence)/2 and 100·(1 + confidence)/2 percentiles of those means "
-        "(np.percentile); use the `confidence` argument, not a fixed 95 %."
+        "take the two percentiles of those means that leave (1 − confidence)/2 in each tail"
     )
 
 
@@ -98,9 +119,11 @@ def check_bootstrap_ci(function: Callable) -> None:
     own seed and four times the resamples, so the two differ only by Monte-Carlo noise: they
     must agree within six standard deviations of that noise, measured over 16 seeds of the
     same bootstrap (a correct interval, drawn in any correct way, is practically never
-    rejected; one at the wrong percentiles is). Cases: ten run scores at 95 %, a skewed sample at 90 %,
-    the same seed twice (identical intervals), two seeds (different draws), all-equal scores
-    (a zero-width interval) and a single run (must raise ``ValueError``, as ``mean_ci`` does).
+    rejected; one at the wrong percentiles is). Cases: ten run scores at 95 % and 10 000
+    resamples, a skewed sample at 90 % and 100 000 resamples (every argument changed from its
+    default), a single resample (a zero-width interval: ``n_resamples`` is used), the same seed
+    twice (identical intervals), two seeds (different draws), all-equal scores (a zero-width
+    interval) and a single run (must raise ``ValueError``, as ``mean_ci`` does).
 
     Args:
         function: the learner's ``bootstrap_mean_ci``.
@@ -132,7 +155,7 @@ def check_bootstrap_ci(function: Callable) -> None:
                 label,
                 f"expected about ({expected.low:.2f}, {expected.high:.2f}) (± {tolerance:.2f}, "
                 f"Monte-Carlo noise), got ({pair[0]:.2f}, {pair[1]:.2f})",
-                _bootstrap_hint(pair, (expected.low, expected.high), scores),
+                _bootstrap_hint(pair, (expected.low, expected.high), scores, confidence, tolerance),
             )
         check.passed.append(f"{label}: within ±{tolerance:.2f} of the package's interval")
         check.ok(
@@ -143,6 +166,16 @@ def check_bootstrap_ci(function: Callable) -> None:
             "return (low, high) in that order",
         )
 
+    label = "a single resample (n_resamples = 1): one mean, a zero-width interval"
+    single = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 1, 7))
+    check.ok(
+        label,
+        single is not None and math.isclose(single[0], single[1], rel_tol=0, abs_tol=1e-9),
+        f"with one resample you returned {single}",
+        "use the `n_resamples` argument: with one resample there is one resample mean, and "
+        "both percentiles are that mean",
+    )
+
     label = "the same seed twice gives the same interval"
     first = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 2_000, 3))
     second = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 2_000, 3))
@@ -150,8 +183,8 @@ def check_bootstrap_ci(function: Callable) -> None:
         label,
         first is not None and first == second,
         f"seed 3 gave {first} and then {second}",
-        "make the generator from the argument: rng = np.random.default_rng(seed); never "
-        "the global np.random functions or an unseeded default_rng()",
+        "make the generator from the `seed` argument, once per call; never the global "
+        "np.random functions or a generator without a seed",
     )
     label = "another seed gives other draws"
     other = _pair(call(check, label, function, _TEN_RUNS.copy(), 0.95, 2_000, 4))
@@ -159,7 +192,8 @@ def check_bootstrap_ci(function: Callable) -> None:
         label,
         other is not None and other != first,
         f"seeds 3 and 4 gave the same interval {first}",
-        "the resamples must come from np.random.default_rng(seed), so the seed matters",
+        "the resamples must come from a generator made from the `seed` argument, so the "
+        "seed matters",
     )
 
     label = "all-equal scores [5, 5, 5, 5]"
@@ -179,10 +213,13 @@ def check_bootstrap_ci(function: Callable) -> None:
     except ExerciseNotDone:
         raise
     except Exception as error:  # noqa: BLE001 - report any other failure of the learner's code
+        where = learner_line(error)
         check.fail(
             label,
-            f"expected ValueError, your function raised {type(error).__name__}: {error}",
-            "raise ValueError('need at least 2 runs ...') when len(scores) < 2",
+            f"expected ValueError, your function raised {type(error).__name__}: {error}"
+            + (f"\n  at {where}" if where else ""),
+            "test the number of scores first and raise ValueError when there are fewer than "
+            "two, before any resampling",
         )
     else:
         check.fail(
@@ -190,7 +227,7 @@ def check_bootstrap_ci(function: Callable) -> None:
             f"expected ValueError, got {got!r}",
             "one run has no spread to resample: every resample repeats it and the "
             "'interval' has zero width, which would claim certainty from one seed (the "
-            "paper's situation). Raise ValueError when len(scores) < 2, as "
+            "paper's situation). Raise ValueError when there are fewer than two scores, as "
             "dqn_lessons.stats.mean_ci does.",
         )
     check.done()
@@ -202,14 +239,21 @@ def _iqm_hint(got: float, values: np.ndarray) -> str:
     n = x.size
     candidates = {
         "nothing was cut (that is the mean): cut floor(n/4) runs from EACH end": values.mean(),
-        "sort the values before cutting (np.sort)": values[n // 4 : n - n // 4].mean(),
+        "sort the values before cutting: the runs arrive in seed order, not by score": values[
+            n // 4 : n - n // 4
+        ].mean(),
+        "cut from BOTH ends: you dropped the lowest floor(n/4) runs only": x[n // 4 :].mean(),
+        "that is the median (one or two middle values): the IQM averages all n − 2k values "
+        "left after the cut": float(np.median(x)),
     }
     cut = round(n / 4)
     if cut != n // 4 and n - 2 * cut > 0:
-        candidates["cut floor(n/4) values (n // 4), not round(n/4)"] = x[cut : n - cut].mean()
+        candidates["cut floor(n/4) values (rounded down), not round(n/4)"] = x[cut : n - cut].mean()
     cut = math.ceil(n / 4)
     if cut != n // 4 and n - 2 * cut > 0:
-        candidates["cut floor(n/4) values (n // 4), not ceil(n/4)"] = x[cut : n - cut].mean()
+        candidates["cut floor(n/4) values (rounded down), not ceil(n/4) (rounded up)"] = x[
+            cut : n - cut
+        ].mean()
     half = n // 2
     start = (n - half) // 2
     if half and half != n - 2 * (n // 4):
@@ -287,8 +331,20 @@ def _improvement_hint(got: float, x: np.ndarray, y: np.ndarray, expected: float)
         return "the direction is swapped: count the pairs where the run of x (the variant) wins"
     if x.size == y.size and math.isclose(got, float(np.mean(x > y) + 0.5 * np.mean(x == y))):
         return (
-            "compare every run of x with every run of y (all n·m pairs, e.g. "
-            "x[:, None] > y[None, :]), not x[i] with y[i]: the seeds are not paired"
+            "compare every run of x with every run of y (all n·m pairs), not x[i] with y[i]: "
+            "the seeds are not paired"
+        )
+    share = wins + 0.5 * ties
+    if math.isclose(got, share * y.size) or math.isclose(got, share * x.size):
+        if max(x.size, y.size) > 1:
+            return (
+                "divide the count of wins (and half ties) by the number of PAIRS, n·m, not by "
+                "the number of runs of one configuration"
+            )
+    if got in (0.0, 1.0) and not math.isclose(got, expected) and (x.size > 1 or y.size > 1):
+        return (
+            "compare runs, not means: the probability of improvement is the share of the "
+            "n·m pairs of single runs that the variant wins, a number between 0 and 1"
         )
     return "average 1[x_i > y_j] + 0.5·1[x_i = y_j] over all n·m pairs (i, j)"
 
@@ -325,11 +381,13 @@ def check_probability_of_improvement(function: Callable) -> None:
         except ExerciseNotDone:
             raise
         except Exception as error:  # noqa: BLE001 - the learner's code raised: say why
+            where = learner_line(error)
             check.fail(
                 f"{label}: {x.size} runs against {y.size}",
-                f"your function raised {type(error).__name__}: {error}",
+                f"your function raised {type(error).__name__}: {error}"
+                + (f"\n  at {where}" if where else ""),
                 "x and y may have different lengths (different seed counts): compare all "
-                "pairs, x[:, None] > y[None, :] is an (n, m) array",
+                "n·m pairs, a table with one row per run of x and one column per run of y",
             )
         expected = float(_improvement(x, y))
         try:
