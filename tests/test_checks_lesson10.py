@@ -305,9 +305,9 @@ HUBER_MISTAKES = [
     (l1, "small errors", "L1 loss"),
     (half_squared, "the switch point", "grows linearly"),
     (squared, "small errors", "the squared error"),
-    (no_half, "small errors", "with the ½"),
-    (doubled, "small errors", "both branches are half of yours"),
-    (no_offset, "the switch point", "subtract ½ in the linear branch"),
+    (no_half, "small errors", "HALF the square"),
+    (doubled, "small errors", "twice too large"),
+    (no_offset, "the switch point", "shift the linear branch down"),
     (no_abs_in_switch, "the switch point", "a large NEGATIVE error is large too"),
     (no_abs_in_branch, "the switch point", "a loss is never negative"),
     (switch_at_two, "the switch point", "at any other point"),
@@ -375,6 +375,36 @@ def test_no_hint_is_the_solution_line(check, number):
         "argmin over",
     ):
         assert code not in hint, hint
+
+
+SOLUTION_FRAGMENTS = (
+    # pieces of the reference solutions and of the whole formulas they compute
+    "np.where",
+    "np.sqrt",
+    "np.argmin(",
+    "delta * (x - mean)",
+    "delta / count",
+    "sqrt(m2 / count)",
+    "½δ² below",
+    "|δ| − ½ above",
+    "0.5 * ",
+)
+
+
+@pytest.mark.parametrize(
+    ("check", "wrong"),
+    [(checks.check_welford_update, wrong) for wrong, _, _ in WELFORD_MISTAKES]
+    + [(checks.check_standardised_nearest_centre, wrong) for wrong, _, _ in NEAREST_MISTAKES]
+    + [(checks.check_huber, wrong) for wrong, _, _ in HUBER_MISTAKES],
+    ids=lambda x: getattr(x, "__name__", ""),
+)
+def test_no_catalogued_hint_gives_the_solution_or_the_whole_formula(check, wrong):
+    """Each catalogued mistake's hint names the mistake, without a line or formula to copy."""
+    with pytest.raises(CheckFailed) as failure:
+        check(wrong)
+    hint = str(failure.value).split("Hint:")[1].split("\n  (passed before it")[0]
+    for code in SOLUTION_FRAGMENTS:
+        assert code not in hint, (code, hint)
 
 
 # --------------------------------------------------------------------------- unfinished

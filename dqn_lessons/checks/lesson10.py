@@ -137,9 +137,9 @@ def _welford_hint(count, mean, m2, x, got, function=None) -> str:
             ):
                 return hint
     return (
-        "one more vector: the count grows by one, the mean moves a 1/count share of the way "
-        "towards x, and m2 grows by x's deviation from the old mean times its deviation from "
-        "the new one"
+        "compare each of your three updates with the lesson's equations, in their order: the "
+        "count first, then the mean (it moves part of the way towards x), then m2 (which needs "
+        "the mean both before and after that move)"
     )
 
 
@@ -373,7 +373,8 @@ def _nearest_variants(centres, vector, count, m2) -> list[tuple[str, int]]:
                 _nearest(centres, vector, np.sqrt(m2 / count)),
             ),
             (
-                "divide by the standard deviation sqrt(m2 / count), not by the variance m2 / count",
+                "divide by the standard deviation, not by the variance: the variance squares the units "
+                "once more, so a wide feature is shrunk too much and a narrow one blown up",
                 _nearest(centres, vector, np.where(m2 > 0, m2 / count, 1.0)),
             ),
             (
@@ -554,27 +555,36 @@ def _huber_hint(function, got, x: np.ndarray) -> str:
         return "return one loss per TD error, of td_errors' shape"
     a = np.abs(x)
     switch = (
-        "switch from ½δ² to |δ| − ½ at |δ| = 1 (smooth L1 with β = 1, as SB3's DQN): at any "
-        "other point the two pieces do not meet"
+        "switch from the quadratic to the linear branch at |δ| = 1 (smooth L1 with β = 1, as "
+        "SB3's DQN): at any other point the two pieces do not meet"
     )
     guesses = [
-        ("below |δ| = 1 the loss is quadratic, ½δ²: near 0 it must be flat, not a V", a - 0.5),
-        ("below |δ| = 1 the loss is quadratic, ½δ² (|δ| everywhere is the L1 loss)", a),
+        ("below |δ| = 1 the loss is quadratic: near 0 it must be flat, not a V", a - 0.5),
         (
-            "the loss is ½δ² only below |δ| = 1; above, it grows linearly, |δ| − ½ (that is what "
+            "below |δ| = 1 the loss is quadratic (the size of the error everywhere is the L1 loss)",
+            a,
+        ),
+        (
+            "the loss is quadratic only below |δ| = 1; above, it grows linearly (that is what "
             "keeps a huge TD error from making a huge gradient)",
             0.5 * x**2,
         ),
-        ("that is the squared error δ²: Huber is ½δ² below |δ| = 1 and |δ| − ½ above", x**2),
         (
-            "the quadratic branch is ½δ², with the ½ (then the two pieces meet at |δ| = 1 with "
+            "that is the squared error: Huber is only half of a square, and only for small errors",
+            x**2,
+        ),
+        (
+            "the quadratic branch is HALF the square (then the two pieces meet at |δ| = 1 with "
             "the same value and slope)",
             np.where(a < 1, x**2, a - 0.5),
         ),
-        ("both branches are half of yours: ½δ² and |δ| − ½", np.where(a < 1, x**2, 2 * a - 1)),
         (
-            "subtract ½ in the linear branch, |δ| − ½, so the two pieces meet at |δ| = 1 "
-            "(½ · 1² = 1 − ½)",
+            "both branches are twice too large: halve each of them",
+            np.where(a < 1, x**2, 2 * a - 1),
+        ),
+        (
+            "shift the linear branch down by a half, so the two pieces meet at |δ| = 1 with the "
+            "same value",
             np.where(a < 1, 0.5 * x**2, a),
         ),
         (
@@ -582,7 +592,7 @@ def _huber_hint(function, got, x: np.ndarray) -> str:
             np.where(x < 1, 0.5 * x**2, x - 0.5),
         ),
         (
-            "the linear branch is |δ| − ½, with the absolute value: a loss is never negative",
+            "the linear branch grows with the SIZE of the error: a loss is never negative",
             np.where(a < 1, 0.5 * x**2, x - 0.5),
         ),
         (switch, np.where(a < 0.5, 0.5 * x**2, a - 0.5)),
