@@ -63,20 +63,48 @@ def one_level_short(nodes, u):
     return node - leaves // 2
 
 
+def right_child_compared(nodes, u):
+    leaves = len(nodes) // 2
+    node = 1
+    while node < leaves:
+        if u < nodes[2 * node + 1]:
+            node = 2 * node
+        else:
+            u -= nodes[2 * node + 1]
+            node = 2 * node + 1
+    return node - leaves
+
+
+def subtracts_both_ways(nodes, u):
+    leaves = len(nodes) // 2
+    node = 1
+    while node < leaves:
+        left = nodes[2 * node]
+        if u < left:
+            u -= left
+            node = 2 * node
+        else:
+            u -= left
+            node = 2 * node + 1
+    return node - leaves
+
+
 def test_reference_descend_passes(capsys):
     checks.check_descend(descend)
     assert "all" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize(
-    ("wrong", "case", "hint"),
-    [
-        (left_on_equal, "u = 1.0", "go RIGHT"),
-        (no_subtraction, "u = 2.999", "subtract the left subtree's sum"),
-        (returns_node, "u = 0.0", "node - leaves"),
-        (one_level_short, "values [1.0, 0.0, 2.0, 1.0]", "while node < leaves"),
-    ],
-)
+DESCEND_MISTAKES = [
+    (left_on_equal, "u = 1.0", "go RIGHT"),
+    (no_subtraction, "u = 2.999", "subtract the left subtree's sum"),
+    (returns_node, "u = 0.0", "not the node number"),
+    (one_level_short, "values [1.0, 0.0, 2.0, 1.0]", "one level above the leaves"),
+    (right_child_compared, "values [1.0, 0.0, 2.0, 1.0]", "not the right child's"),
+    (subtracts_both_ways, "values [1.0, 0.0, 2.0, 1.0]", "only when you go right"),
+]
+
+
+@pytest.mark.parametrize(("wrong", "case", "hint"), DESCEND_MISTAKES)
 def test_wrong_descents_are_rejected(wrong, case, hint):
     with pytest.raises(CheckFailed) as failure:
         checks.check_descend(wrong)
@@ -117,6 +145,22 @@ def with_wrong_descent(nodes, batch_size, rng):
     return np.array([left_on_equal(nodes, uj) for uj in u])
 
 
+def one_shared_uniform(nodes, batch_size, rng):
+    u = (np.arange(batch_size) + rng.random()) * nodes[1] / batch_size
+    rng.random(batch_size - 1)  # the same number of draws: only the sharing is wrong
+    return np.array([descend(nodes, uj) for uj in u])
+
+
+def segment_starts(nodes, batch_size, rng):
+    rng.random(batch_size)
+    return np.array([descend(nodes, j * nodes[1] / batch_size) for j in range(batch_size)])
+
+
+def root_from_node_0(nodes, batch_size, rng):
+    u = (np.arange(batch_size) + rng.random(batch_size)) * nodes[0] / batch_size
+    return np.array([descend(nodes, uj) for uj in u])
+
+
 def test_reference_stratified_sample_passes():
     checks.check_stratified_sample(stratified_sample)
 
@@ -125,14 +169,17 @@ def test_per_segment_uniform_passes():
     checks.check_stratified_sample(per_segment_uniform)
 
 
-@pytest.mark.parametrize(
-    ("wrong", "case", "hint"),
-    [
-        (not_stratified, "every uniform = 0.0", "one prefix sum per SEGMENT"),
-        (segments_shifted, "every uniform = 0.0", "stratified"),
-        (with_wrong_descent, "every uniform = 0.0", "exercise 09.1"),
-    ],
-)
+SAMPLE_MISTAKES = [
+    (not_stratified, "every uniform = 0.25", "one prefix sum per SEGMENT"),
+    (segments_shifted, "every uniform = 0.25", "not subtracted from j + 1"),
+    (with_wrong_descent, "every uniform = 0.0", "check exercise 09.1"),
+    (one_shared_uniform, "default_rng(1)", "its OWN uniform"),
+    (segment_starts, "every uniform = 0.999999", "a random offset inside its segment"),
+    (root_from_node_0, "every uniform = 0.25", "node 0 of the heap array is unused"),
+]
+
+
+@pytest.mark.parametrize(("wrong", "case", "hint"), SAMPLE_MISTAKES)
 def test_wrong_samples_are_rejected(wrong, case, hint):
     with pytest.raises(CheckFailed) as failure:
         checks.check_stratified_sample(wrong)
@@ -175,25 +222,90 @@ def by_sum(priorities, indices, alpha, beta):
     return w / w.sum()
 
 
+def every_stored_weight(priorities, indices, alpha, beta):
+    scaled = np.asarray(priorities, dtype=float) ** alpha
+    w = (len(priorities) * scaled / scaled.sum()) ** -beta
+    return w / w.max()  # the weights of the memory, not of the batch
+
+
+def beta_forgotten(priorities, indices, alpha, beta):
+    return is_weights(priorities, indices, alpha, 1.0)
+
+
 def test_reference_is_weights_pass():
     checks.check_is_weights(is_weights)
 
 
-@pytest.mark.parametrize(
-    ("wrong", "case", "hint"),
-    [
-        (not_normalised, "alpha 0.6, beta 0.4", "largest weight of the BATCH"),
-        (memory_max, "slot 0, the least likely, not drawn", "not in the whole memory"),
-        (alpha_forgotten, "alpha 0.6, beta 0.4", "raised to alpha"),
-        (plus_beta, "alpha 0.6, beta 0.4", "the exponent is −β"),
-        (by_sum, "alpha 0.6, beta 0.4", "not by the sum"),
-    ],
-)
+WEIGHT_MISTAKES = [
+    (not_normalised, "alpha 0.6, beta 0.4", "largest weight of the BATCH"),
+    (memory_max, "slot 0, the least likely, not drawn", "not in the whole memory"),
+    (alpha_forgotten, "alpha 0.6, beta 0.4", "raised to alpha"),
+    (plus_beta, "alpha 0.6, beta 0.4", "the exponent is −β"),
+    (by_sum, "alpha 0.6, beta 0.4", "not by the sum"),
+    (every_stored_weight, "alpha 0.6, beta 0.4", "one weight per sampled index"),
+    (beta_forgotten, "alpha 0.6, beta 0.4", "how much of the correction"),
+]
+
+
+@pytest.mark.parametrize(("wrong", "case", "hint"), WEIGHT_MISTAKES)
 def test_wrong_weights_are_rejected(wrong, case, hint):
     with pytest.raises(CheckFailed) as failure:
         checks.check_is_weights(wrong)
     message = str(failure.value)
     assert case in message and hint in message, message
+
+
+@pytest.mark.parametrize(
+    ("catalogue", "check"),
+    [
+        (DESCEND_MISTAKES, checks.check_descend),
+        (SAMPLE_MISTAKES, checks.check_stratified_sample),
+        (WEIGHT_MISTAKES, checks.check_is_weights),
+    ],
+    ids=["09.1", "09.2", "09.3"],
+)
+def test_each_catalogued_mistake_has_its_own_hint(catalogue, check):
+    hints = [hint for _, _, hint in catalogue]
+    assert len(catalogue) >= 5 and len(set(hints)) == len(hints)
+    for wrong, _, hint in catalogue:
+        with pytest.raises(CheckFailed) as failure:
+            check(wrong)
+        message = str(failure.value)
+        assert hint in message, (wrong.__name__, message)
+        assert not [h for h in hints if h != hint and h in message], (wrong.__name__, message)
+
+
+def test_an_error_in_the_learners_code_shows_their_line():
+    def broken_descend(nodes, u):
+        return int(nodes[len(nodes)])  # an index past the end
+
+    def broken_sample(nodes, batch_size, rng):
+        return np.array([descend(nodes, u) for u in rng.random(batch_size) * nodes[1]]).reshape(3)
+
+    def broken_weights(priorities, indices, alpha, beta):
+        return priorities[indices] ** alpha @ np.ones(3)
+
+    for check, function, line in (
+        (checks.check_descend, broken_descend, "nodes[len(nodes)]"),
+        (checks.check_stratified_sample, broken_sample, ".reshape(3)"),
+        (checks.check_is_weights, broken_weights, "@ np.ones(3)"),
+    ):
+        with pytest.raises(CheckFailed) as failure:
+            check(function)
+        assert "your function raised" in str(failure.value), str(failure.value)
+        assert line in str(failure.value), str(failure.value)
+
+
+def test_constant_factors_cancel_in_the_weights():
+    """Why "P(i) over the batch's priorities" or "N = the batch size" are not mistakes: the
+    division by the batch maximum cancels any factor common to the batch."""
+
+    def batch_normalised(priorities, indices, alpha, beta):
+        scaled = np.asarray(priorities, dtype=float)[indices] ** alpha
+        w = (len(indices) * scaled / scaled.sum()) ** -beta
+        return w / w.max()
+
+    checks.check_is_weights(batch_normalised)
 
 
 def test_the_package_divides_by_the_batch_maximum():

@@ -37,20 +37,30 @@ def _nodes(values) -> np.ndarray:
     return tree._nodes.copy()
 
 
-def _walk(nodes: np.ndarray, u: float, go_right_on_equal=True, subtract=True) -> int:
+def _walk(
+    nodes: np.ndarray,
+    u: float,
+    go_right_on_equal=True,
+    subtract=True,
+    subtract_going_left=False,
+    compare_with_right=False,
+    stop_one_level_early=False,
+) -> int:
     """The descent, with the usual mistakes switchable (to name them in a hint)."""
     leaves = nodes.size // 2
     node = 1
-    while node < leaves:
-        left = nodes[2 * node]
+    while (2 * node < leaves) if stop_one_level_early else (node < leaves):
+        left = nodes[2 * node + 1] if compare_with_right else nodes[2 * node]
         right = u >= left if go_right_on_equal else u > left
         if right:
             if subtract:
                 u -= left
             node = 2 * node + 1
         else:
+            if subtract_going_left:
+                u -= left
             node = 2 * node
-    return node - leaves
+    return node - (leaves // 2 if stop_one_level_early else leaves)
 
 
 def _descend_hint(got, nodes: np.ndarray, u: float, expected: int) -> str:
@@ -68,10 +78,22 @@ def _descend_hint(got, nodes: np.ndarray, u: float, expected: int) -> str:
     if got == _walk(nodes, u, subtract=False) != expected:
         return "when you go right, subtract the left subtree's sum from the remaining prefix sum"
     if got == expected + leaves:
-        return "return the value's index, node - leaves, not the node number"
+        return "return the value's index (its position among the leaves), not the node number"
+    if got == _walk(nodes, u, stop_one_level_early=True) != expected:
+        return (
+            "you stopped one level above the leaves: keep walking while the node is an inner "
+            "node, i.e. until its number reaches `leaves`"
+        )
+    if got == _walk(nodes, u, compare_with_right=True) != expected:
+        return "compare u with the LEFT child's sum (node 2n), not the right child's"
+    if got == _walk(nodes, u, subtract_going_left=True) != expected:
+        return (
+            "subtract the left sum only when you go right: going left, u is already a prefix "
+            "sum inside the left subtree"
+        )
     return (
-        "start at node 1; while node < leaves: left = nodes[2 * node]; if u < left go to "
-        "2 * node, else u -= left and go to 2 * node + 1; return node - leaves"
+        "walk from the root (node 1) down to a leaf, at each inner node comparing what is "
+        "left of u with the left child's sum; return the leaf's index among the values"
     )
 
 
@@ -146,29 +168,54 @@ class _FixedDraws:
         return np.broadcast_to(value, size).copy() if size is not None else value
 
 
-def _stratified_hint(got, expected, nodes: np.ndarray, batch_size: int) -> str:
+def _stratified_hint(got, expected, nodes: np.ndarray, batch_size: int, uniforms) -> str:
+    """Name the mistake whose slots ``got`` reproduces, given the draws ``uniforms`` (the
+    B values ``rng.random(batch_size)`` of the case)."""
     got = np.asarray(got)
     if got.shape != expected.shape:
         return f"return one slot per segment: an array of shape ({batch_size},)"
+    total, j, u = nodes[1], np.arange(batch_size), np.asarray(uniforms, dtype=float)
+
+    def leaves_of(prefix_sums, **mistake) -> np.ndarray:
+        return np.array([_walk(nodes, float(x), **mistake) for x in prefix_sums])
+
+    recipes = {
+        "draw one prefix sum per SEGMENT: the j-th lies in [j·total/B, (j + 1)·total/B), "
+        "so it is j plus a uniform, scaled by total/B, not a uniform over the whole range": (
+            leaves_of(u * total)
+        ),
+        "each segment needs its OWN uniform: draw batch_size of them in one call, not one "
+        "shared by every segment": leaves_of((j + u[0]) * total / batch_size),
+        "a prefix sum needs a random offset inside its segment: without the uniform every "
+        "batch is the same": leaves_of(j * total / batch_size),
+        "the offset inside segment j is added to j, not subtracted from j + 1 (segment 0 "
+        "first, the uniforms in the order drawn)": leaves_of((j + 1 - u) * total / batch_size),
+        "the total is the root's sum, node 1 (node 0 of the heap array is unused)": leaves_of(
+            (j + u) * nodes[0] / batch_size
+        ),
+        "your prefix sums are right but the descent is not: at a prefix sum equal to the left "
+        "sum go right (check exercise 09.1)": leaves_of(
+            (j + u) * total / batch_size, go_right_on_equal=False
+        ),
+    }
+    for hint, slots in recipes.items():
+        if np.array_equal(got, slots) and not np.array_equal(slots, expected):
+            return hint
     if np.unique(got).size == 1 and np.unique(expected).size > 1:
-        return (
-            "every draw landed in the same place: draw one prefix sum per SEGMENT, "
-            "u_j = (j + U_j) · total / batch_size for j = 0 .. batch_size − 1"
-        )
+        return "every draw landed in the same place: draw one prefix sum per SEGMENT"
     return (
         "stratified: cut [0, total) into batch_size equal segments and draw one prefix sum in "
-        "each, u = (np.arange(batch_size) + rng.random(batch_size)) * total / batch_size (one "
-        "call of rng.random, segment 0 first), then descend(nodes, u_j) for each; check "
-        "exercise 09.1 first if it fails too"
+        "each (one call of rng.random for all of them, segment 0 first), then find each one's "
+        "leaf with your descent; check exercise 09.1 first if it fails too"
     )
 
 
 def check_stratified_sample(function: Callable) -> None:
     """Check exercise 09.2, ``stratified_sample(nodes, batch_size, rng) -> (B,) slots``.
 
-    Cases: a generator whose uniforms are all 0 (every prefix sum on a segment's start,
-    ``j · total / B``: boundaries, including empty leaves) and all 0.999999 (each segment's
-    end); then full ``PrioritizedMemory`` instances (α = 0.6 and 1) sampled with a seeded
+    Cases: a generator whose uniforms are all 0.25 (a quarter into each segment), all 0.999999
+    (each segment's end) and all 0 (every prefix sum on a segment's start, ``j · total / B``:
+    boundaries, including empty leaves); then full ``PrioritizedMemory`` instances (α = 0.6 and 1) sampled with a seeded
     generator, against which the learner's slots must match exactly when given a generator
     with the same seed (the package draws ``rng.random(batch_size)`` once per batch).
 
@@ -183,11 +230,11 @@ def check_stratified_sample(function: Callable) -> None:
     nodes = _nodes(values)
     tree = SumTree(len(values))
     tree.update_many(np.arange(len(values)), np.array(values))
-    for fraction in (0.0, 0.999999):
+    for fraction in (0.25, 0.999999, 0.0):
         label = f"values {values}, batch 4, every uniform = {fraction}"
         expected = tree.find((np.arange(4) + fraction) * tree.total / 4)
         got = call(check, label, function, nodes.copy(), 4, _FixedDraws(fraction))
-        check.case(label, got, expected, _stratified_hint(got, expected, nodes, 4))
+        check.case(label, got, expected, _stratified_hint(got, expected, nodes, 4, [fraction] * 4))
     for alpha, batch_size, seed in ((0.6, 8, 1), (1.0, 5, 2), (0.6, 16, 3)):
         memory = PrioritizedMemory(capacity=20, state_dim=1, alpha=alpha, seed=seed)
         for x in range(20):
@@ -201,7 +248,10 @@ def check_stratified_sample(function: Callable) -> None:
             f"rng = default_rng({seed})"
         )
         got = call(check, label, function, nodes, batch_size, np.random.default_rng(seed))
-        check.case(label, got, expected, _stratified_hint(got, expected, nodes, batch_size))
+        uniforms = np.random.default_rng(seed).random(batch_size)
+        check.case(
+            label, got, expected, _stratified_hint(got, expected, nodes, batch_size, uniforms)
+        )
     check.done()
 
 
@@ -232,6 +282,10 @@ def _weights_hint(got, p, indices, alpha, beta) -> str:
         )
         / ((p.size * probabilities[indices]) ** beta).max(),
         "normalise by the maximum, not by the sum": raw / raw.sum(),
+        "raise N·P(i) to the power −β: β sets how much of the correction is applied": (
+            (p.size * probabilities[indices]) ** -1.0
+        )
+        / ((p.size * probabilities[indices]) ** -1.0).max(),
     }
     for hint, guess in guesses.items():
         if (
@@ -240,7 +294,10 @@ def _weights_hint(got, p, indices, alpha, beta) -> str:
             and not (np.allclose(guess, right, rtol=1e-5, atol=1e-9))
         ):
             return hint
-    return "P = p**alpha / sum(p**alpha); w = (N * P[indices]) ** -beta; return w / w.max()"
+    return (
+        "P(i) is p_i^α over the sum of p_k^α over all N stored transitions; a weight is "
+        "(N·P(i))^−β, divided by the largest weight of the batch"
+    )
 
 
 def check_is_weights(function: Callable) -> None:

@@ -205,6 +205,7 @@ CONSTANTS = {
     "0.4": "the β the four-transition memory starts from (a setting of cell dd63d8ec)",
     "0.6": "α = 0.6 in check 09.2 (a case of the check)",
     "0.999999": "uniforms of 0.999999 (a case of check 09.2)",
+    "0.25": "uniforms of 0.25 (a case of check 09.2); P(i) = 1/4 at α = 0 (in maths)",
     "2": "CartPole's 2 actions (the environment); 2 actions of Try this 4",
     "5": "5 leaves padded to 8 (a case of check 09.1); batches of 5 (check 09.2)",
     "8": "5 leaves padded to 8 (arithmetic: the next power of two)",
