@@ -196,10 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     site = commands.add_parser(  # dqn_lessons/site.py
         "site",
-        help="build the course site: every lesson executed (cached), rendered to HTML",
-        description="Execute every lesson (full budget unless --quick; an executed copy is "
-        "reused while the notebook, the package and the shipped results are unchanged), then "
-        "render the site with Sphinx and MyST-NB. Open OUT/html/index.html.",
+        help="build the course site: every lesson rendered to HTML from its executed copy",
+        description="Render the site with Sphinx and MyST-NB from the executed copies (full "
+        "budget unless --quick), executing nothing unless asked: a copy is fresh while the "
+        "lesson's code cells (and, for the lessons that read them, the shipped results) are "
+        "unchanged; a stale copy is rendered with a note naming its commit. --refresh executes "
+        "the stale and missing lessons first, --force all of them. Open OUT/html/index.html.",
     )
     site.add_argument(
         "--out", type=Path, default=Path("_site"), help="the site's folder (default _site)"
@@ -214,7 +216,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="executed lessons (default site/executed, or build/site-executions-quick with "
         "--quick)",
     )
-    site.add_argument("--quick", action="store_true", help="execute in quick mode (tiny budgets)")
+    site.add_argument(
+        "--quick", action="store_true", help="quick mode (tiny budgets; copies under build/)"
+    )
+    site.add_argument(
+        "--refresh",
+        action="store_true",
+        help="execute the lessons whose executed copy is stale or missing, then render",
+    )
     site.add_argument(
         "--force", action="store_true", help="execute every lesson again, even if unchanged"
     )

@@ -1,13 +1,18 @@
-"""The course site (dqn_lessons/site.py): execution cache, page preparation, and the built site
-opened page by page in headless Chromium.
+"""The course site (dqn_lessons/site.py): execution keys, pages made from the lessons and their
+executed copies, and the built site read in headless Chromium as a reader sees it.
 
-``test_the_site_builds_and_every_page_opens`` builds the site from quick-mode executions. It
-reuses the executions nbmake made in the same run (conftest.py stores each notebook nbmake
-executed without error into the quick cache under its key, and runs the lessons first and this
-file last; under pytest-xdist it waits for lessons another worker is still executing), so it
-executes only what is missing (when run alone: every lesson whose code changed since). Then every page
-is served on 127.0.0.1 and opened in Chromium: each lesson is there with its title, every image
-loaded, the maths typeset by the local MathJax, no error output, no request that failed.
+``test_the_committed_site_reads_well`` renders the site from the committed executions
+(``site/executed/``, executing nothing: a stale copy is rendered with its note) and opens every
+page at 1280 px and at 390 px (a phone). What it holds, beside "each lesson is there with its
+title, every image loaded, every formula typeset, no error output, no failed request":
+
+* no raw pipe table, no stray ``$`` and no unrendered TeX in the text a reader sees;
+* no formula wider than its box unless the box scrolls, and no page wider than a phone;
+* the sidebar (the lesson list) and "On this page" open from their toggles at 390 px;
+* no exercise's solution visible before its "Solution" toggle is opened (and there after);
+* each widget note sits just above the figure it names, one note per cell, no emoji glyph;
+* a stale execution carries its "executed at commit" note, a fresh one none; one search box,
+  no "Author name not set", a favicon, no ``_sources``/``.doctrees`` in the site.
 """
 
 from __future__ import annotations
@@ -16,15 +21,16 @@ import functools
 import http.server
 import json
 import pathlib
+import re
 import shutil
 import threading
-import time
 
 import nbformat
 import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook, new_output
 
 from dqn_lessons import site
+from dqn_lessons.editions import BEGIN_SOLUTION, END_SOLUTION
 from dqn_lessons.site import SiteError
 
 ROOT = pathlib.Path(__file__).parent.parent
@@ -33,7 +39,7 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 # MathJax 2's HTML-CSS output probes for its TeX web font (and an about:blank font) before it
 # settles on STIX-Web, the one font jupyter-server-mathjax ships; those probes fail by design.
 MATHJAX_PROBES = ("/_static/mathjax/fonts/HTML-CSS/TeX/", "about:blank")
-WAIT_SECONDS = 600  # for another worker's lessons (the longest takes about two minutes)
+WIDTHS = (1280, 390)
 
 
 def lesson(tmp_path, name="01_tiny.ipynb", cells=None) -> pathlib.Path:
@@ -51,19 +57,42 @@ def lesson(tmp_path, name="01_tiny.ipynb", cells=None) -> pathlib.Path:
     return folder / name
 
 
-def test_the_key_follows_the_cells_and_the_budget(tmp_path):
+def test_the_key_follows_the_code_cells_and_the_budget(tmp_path):
     path = lesson(tmp_path)
-    key = site.execution_key(path, quick=True)
-    assert key == site.execution_key(path, quick=True)
-    assert key != site.execution_key(path, quick=False)
+    key = site.execution_key(path, quick=True, root=tmp_path)
+    assert key == site.execution_key(path, quick=True, root=tmp_path)
+    assert key != site.execution_key(path, quick=False, root=tmp_path)
     nb = nbformat.read(path, as_version=4)
-    nb.cells[0].id = "another-id"  # an id or an output does not change what runs
+    nb.cells[0].id = "another-id"  # an id, an output or the prose does not change what runs
     nb.cells[1].outputs = [new_output("stream", text="2\n")]
+    nb.cells[0].source += "\n\nA sentence more, and $$y = x$$ set apart."
     nbformat.write(nb, path)
-    assert site.execution_key(path, quick=True) == key
+    assert site.execution_key(path, quick=True, root=tmp_path) == key
+    package = tmp_path / "dqn_lessons"
+    package.mkdir()
+    (package / "memory.py").write_text("x = 1\n")  # nor the package's source
+    assert site.execution_key(path, quick=True, root=tmp_path) == key
     nb.cells[1].source = "1 + 2"
     nbformat.write(nb, path)
-    assert site.execution_key(path, quick=True) != key
+    assert site.execution_key(path, quick=True, root=tmp_path) != key
+    nb.cells[1].source = "1 + 1"
+    nb.cells[1].metadata["tags"] = ["raises-exception"]
+    nbformat.write(nb, path)
+    assert site.execution_key(path, quick=True, root=tmp_path) != key
+
+
+def test_the_key_of_a_lesson_that_reads_results_follows_them(tmp_path):
+    path = lesson(tmp_path, cells=[new_code_cell("runs = load_results('../results/paper')")])
+    reader = site.execution_key(path, quick=False, root=tmp_path)
+    results = tmp_path / "results" / "paper"
+    results.mkdir(parents=True)
+    (results / "cl1.json").write_text('{"scores": [1]}')
+    assert site.execution_key(path, quick=False, root=tmp_path) != reader
+    (results / "README.md").write_text("about the runs")  # the runs only, not their READMEs
+    other = lesson(tmp_path, name="02_other.ipynb")  # a lesson that does not read them
+    before = site.execution_key(other, quick=False, root=tmp_path)
+    (results / "cl1.json").write_text('{"scores": [2]}')
+    assert site.execution_key(other, quick=False, root=tmp_path) == before
 
 
 def test_the_cache_is_used_only_under_the_same_key(tmp_path):
@@ -78,6 +107,81 @@ def test_the_cache_is_used_only_under_the_same_key(tmp_path):
     assert manifest["key"] == "k1" and manifest["command"] == "a command"
     stored.with_suffix(".json").write_text("{not json")
     assert site.cached(path, cache, "k1") is None  # a broken manifest: execute again
+
+
+def test_nothing_is_executed_unless_asked(tmp_path, monkeypatch):
+    path = lesson(tmp_path)
+    cache = tmp_path / "cache"
+    executed = nbformat.read(path, as_version=4)
+    site.store(executed, path, cache, "an old key", 1.0, "")
+    lesson(tmp_path, name="02_new.ipynb")
+    ran = []
+
+    def execute(notebook, quick, timeout=0):  # what execution would return, noted
+        ran.append(notebook.name)
+        return nbformat.read(notebook, as_version=4), 0.5
+
+    monkeypatch.setattr(site, "execute", execute)
+    done = site.execute_lessons(path.parent, cache, quick=True, log=lambda _: None)
+    assert ran == []
+    assert [(e.name, e.status) for e in done] == [
+        ("01_tiny.ipynb", "stale"),
+        ("02_new.ipynb", "not executed"),
+    ]
+    done = site.execute_lessons(path.parent, cache, quick=True, refresh=True, log=lambda _: None)
+    assert ran == ["01_tiny.ipynb", "02_new.ipynb"] and [e.status for e in done] == ["executed"] * 2
+    site.execute_lessons(path.parent, cache, quick=True, refresh=True, log=lambda _: None)
+    assert len(ran) == 2  # both fresh now
+    site.execute_lessons(path.parent, cache, quick=True, force=True, log=lambda _: None)
+    assert len(ran) == 4
+
+
+def test_a_page_is_the_lesson_now_with_the_outputs_of_its_execution(tmp_path):
+    cells = [
+        new_markdown_cell("# Lesson 01 — tiny"),
+        new_code_cell("a = 1\na"),
+        new_code_cell("b = 2\nb"),
+    ]
+    path = lesson(tmp_path, cells=cells)
+    executed = nbformat.read(path, as_version=4)
+    for cell, text in zip(executed.cells[1:], ("1", "2"), strict=True):
+        cell.outputs = [new_output("execute_result", data={"text/plain": text})]
+    cache = tmp_path / "cache"
+    key = site.execution_key(path, quick=True)
+    site.store(executed, path, cache, key, 1.0, "")
+    nb = nbformat.read(path, as_version=4)
+    nb.cells[0].source += "\n\nNew prose."  # still fresh: the page shows the new prose
+    nbformat.write(nb, path)
+    (fresh,) = site.execute_lessons(path.parent, cache, quick=True, log=lambda _: None)
+    page = site.page_notebook(path, fresh)
+    assert "New prose." in page.cells[0].source and len(page.cells) == 3
+    assert [c.outputs[0]["data"]["text/plain"] for c in page.cells[1:]] == ["1", "2"]
+    nb.cells[1].source = "a = 10\na"  # stale: the changed cell shows nothing, the other its output
+    nbformat.write(nb, path)
+    (stale,) = site.execute_lessons(path.parent, cache, quick=True, log=lambda _: None)
+    page = site.page_notebook(path, stale)
+    note = page.cells[1]
+    assert site.EXECUTION_NOTE_CLASS in note.source and "Executed at commit" in note.source
+    assert "1 of its 2 code cells changed" in note.source
+    assert page.cells[2].outputs == [] and page.cells[3].outputs[0]["data"]["text/plain"] == "2"
+    (path.parent / "02_none.ipynb").write_bytes(path.read_bytes())
+    missing = site.Execution("02_none.ipynb", None, "k", 0.0, True, True, path.parent / "x")
+    page = site.page_notebook(path.parent / "02_none.ipynb", missing)
+    assert "Not executed" in page.cells[1].source
+
+
+def test_an_exercise_shows_the_learners_cell_and_hides_the_solution():
+    source = f"def f(x):\n    {BEGIN_SOLUTION}\n    return 2 * x\n    {END_SOLUTION}"
+    shown = new_output("stream", text="ok\n")
+    nb = new_notebook(cells=[new_code_cell(source, outputs=[shown]), new_code_cell("f(1)")])
+    page = site.prepare_page(nb)
+    learner, solution, check = page.cells
+    assert "return 2 * x" not in learner.source and "raise NotImplementedError" in learner.source
+    assert learner.outputs == []
+    assert solution.source == source and solution.outputs == [shown]
+    assert "hide-cell" in solution.metadata["tags"]
+    assert solution.metadata["mystnb"]["code_prompt_show"] == "Solution"
+    assert check.source == "f(1)"
 
 
 def test_an_execution_with_an_error_is_not_cached(tmp_path):
@@ -96,31 +200,53 @@ def test_no_lesson_is_an_error(tmp_path):
         site.lessons(tmp_path)
 
 
-def test_a_widget_view_becomes_a_note_naming_its_controls():
-    view = new_output(
+def widget_notebook(state: dict, outputs: list):
+    nb = new_notebook(cells=[new_code_cell("interact(...)", outputs=outputs)])
+    nb.metadata["widgets"] = {site.WIDGET_STATE: {"state": state, "version_major": 2}}
+    return nb
+
+
+def view(model_id: str):
+    return new_output(
         "display_data",
         data={
-            site.WIDGET_VIEW: {"model_id": "box", "version_major": 2, "version_minor": 0},
+            site.WIDGET_VIEW: {"model_id": model_id, "version_major": 2, "version_minor": 0},
             "text/plain": "interactive(...)",
         },
     )
-    figure = new_output(
-        "display_data", data={"image/png": "iVBORw0KGgo=", "text/plain": "<Figure>"}
-    )
-    nb = new_notebook(cells=[new_code_cell("interact(...)", outputs=[view, figure])])
+
+
+FIGURE = new_output("display_data", data={"image/png": "iVBORw0KGgo=", "text/plain": "<Figure>"})
+
+
+def test_a_widget_note_sits_above_the_figure_it_names():
     state = {
         "box": {"model_name": "VBoxModel", "state": {"children": ["IPY_MODEL_s", "IPY_MODEL_o"]}},
         "s": {"model_name": "IntSliderModel", "state": {"description": "clusters k", "value": 4}},
         "o": {"model_name": "OutputModel", "state": {"outputs": []}},
+        "bare": {"model_name": "OutputModel", "state": {"outputs": []}},
     }
-    nb.metadata["widgets"] = {site.WIDGET_STATE: {"state": state, "version_major": 2}}
+    # as an executed interact leaves them: the figure first, then the widget's view
+    nb = widget_notebook(state, [FIGURE, view("box"), view("bare")])
     page = site.prepare_page(nb)
     assert "widgets" not in page.metadata and "widgets" in nb.metadata  # a copy
-    note, kept = page.cells[0].outputs
-    assert site.WIDGET_VIEW not in note["data"]
-    assert "<em>clusters k</em>" in note["data"]["text/html"]
-    assert "running notebook" in note["data"]["text/html"]
-    assert kept == figure
+    note, kept = page.cells[0].outputs  # one note (none for the bare Output), then the figure
+    assert site.WIDGET_VIEW not in note["data"] and kept == FIGURE
+    html = note["data"]["text/html"]
+    assert "<em>clusters k</em>" in html and "the figure below" in html
+    assert not re.search("[\U0001f000-\U0001ffff]", html)  # no emoji: no missing glyph
+
+
+def test_a_button_widget_says_nothing_is_shown():
+    state = {
+        "box": {"model_name": "HBoxModel", "state": {"children": ["IPY_MODEL_s", "IPY_MODEL_b"]}},
+        "s": {"model_name": "IntSliderModel", "state": {"description": "memory size"}},
+        "b": {"model_name": "ButtonModel", "state": {"description": "train a short run"}},
+    }
+    (note,) = site.prepare_page(widget_notebook(state, [view("box")])).cells[0].outputs
+    html = note["data"]["text/html"]
+    assert "press <em>train a short run</em>" in html and "nothing is shown" in html
+    assert "figure" not in html
 
 
 def serve(folder: pathlib.Path):
@@ -135,70 +261,54 @@ def serve(folder: pathlib.Path):
     return server
 
 
-def wait_for_this_sessions_executions(config, seconds: float = WAIT_SECONDS) -> float:
-    """With pytest-xdist another worker may still be executing a lesson this session runs
-    (conftest.py's LESSONS_RUN): wait until each has its quick execution, or ``seconds``
-    passed (the site build then executes what is missing); a lesson whose nbmake run failed
-    fails this test at once. Lessons this session does not run are not waited for. The
-    seconds waited."""
-    from conftest import LESSONS_RUN, failed_marker
-
-    names = config.stash.get(LESSONS_RUN, set())
-    start = time.perf_counter()
-    missing = list(names)
-    while missing and time.perf_counter() - start < seconds:
-        failed = [name for name in missing if failed_marker(NOTEBOOKS / name).exists()]
-        assert not failed, f"nbmake failed on {failed}: the site is not built without them"
-        missing = [
-            name
-            for name in missing
-            if site.cached(
-                NOTEBOOKS / name,
-                ROOT / site.QUICK_CACHE,
-                site.execution_key(NOTEBOOKS / name, quick=True),
-            )
-            is None
-        ]
-        if missing:
-            time.sleep(5)
-    return time.perf_counter() - start
-
-
 @pytest.mark.browser
 @pytest.mark.slow
-@pytest.mark.timeout(1800)  # run alone, it executes every lesson first (quick mode)
-def test_the_site_builds_and_every_page_opens(tmp_path, request):
+@pytest.mark.timeout(900)
+def test_the_committed_site_reads_well(tmp_path):
     if CHROMIUM is None:
         pytest.skip("no chromium executable on PATH (Debian: apt-get install -y chromium)")
+    report = site.build_site(out=tmp_path / "site", cache=ROOT / site.FULL_CACHE, log=print)
+    print(report.summary())
+    assert all(e.reused for e in report.executions), "the site executed a lesson unasked"
+    names = [p.stem for p in site.lessons(NOTEBOOKS)]
+    assert [pathlib.Path(e.name).stem for e in report.executions] == names
+    shots = tmp_path / "shots"
+    shots.mkdir()
+    problems = read_site(report.entry.parent, report.executions, shots)
+    assert not problems, "\n".join(problems)
+
+
+def read_site(html: pathlib.Path, executions=None, shots=None) -> list[str]:
+    """Every problem a reader of the built site in ``html`` meets, one line each (the browser
+    test's checks; runnable on any build: ``executions`` (the build's) adds the check of the
+    execution notes)."""
     from playwright.sync_api import sync_playwright
 
-    waited = wait_for_this_sessions_executions(request.config)
-    report = site.build_site(out=tmp_path / "site", quick=True, log=print)
-    print(f"waited {waited:.0f} s for lessons other workers were executing")
-    print(report.summary())
     names = [p.stem for p in site.lessons(NOTEBOOKS)]
-    assert [e.path.stem for e in report.executions] == names
-    html = report.entry.parent
-    pages = [html / "index.html", *(html / f"{name}.html" for name in names)]
-    for page in pages:
-        assert page.exists(), f"the site has no {page.name}"
-
+    problems = [f"the site has no {n}.html" for n in names if not (html / f"{n}.html").exists()]
+    for leftover in ("_sources", ".doctrees"):
+        if (html / leftover).exists():
+            problems.append(f"the site holds {leftover}/ (copies no reader needs)")
+    by_stem = {pathlib.Path(e.name).stem: e for e in executions or []}
     server = serve(html)
     base = f"http://127.0.0.1:{server.server_address[1]}"
-    problems = []
     try:
         with sync_playwright() as playwright:
             browser = playwright.chromium.launch(
                 executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu"]
             )
             try:
-                for path in pages:
-                    problems += check_page(browser, f"{base}/{path.name}", path.stem, tmp_path)
+                for stem in ["index", *names]:
+                    if (html / f"{stem}.html").exists():
+                        for width in WIDTHS:
+                            problems += check_page(
+                                browser, base, stem, width, by_stem.get(stem), shots
+                            )
             finally:
                 browser.close()
     finally:
         server.shutdown()
-    assert not problems, "\n".join(problems)
+    return problems
 
 
 def lesson_title(path: pathlib.Path) -> str:
@@ -211,13 +321,107 @@ def lesson_title(path: pathlib.Path) -> str:
     raise AssertionError(f"{path.name} has no level-1 heading")
 
 
-def check_page(browser, url: str, stem: str, shots: pathlib.Path) -> list[str]:
-    page = browser.new_page(viewport={"width": 1200, "height": 900})
+def solution_lines(path: pathlib.Path) -> list[list[str]]:
+    """For each exercise cell of a lesson, the lines of its solution that occur nowhere else
+    in the lesson (what a reader must not see before opening the solution)."""
+    nb = nbformat.read(path, as_version=4)
+    found = []
+    for index, cell in enumerate(nb.cells):
+        if cell.cell_type != "code" or BEGIN_SOLUTION not in cell.source:
+            continue
+        inside, lines = False, []
+        for line in cell.source.splitlines():
+            if line.strip() == BEGIN_SOLUTION:
+                inside = True
+            elif line.strip() == END_SOLUTION:
+                inside = False
+            elif inside and len(line.strip()) >= 12 and not line.strip().startswith("#"):
+                lines.append(line.strip())
+        elsewhere = "\n".join(c.source for i, c in enumerate(nb.cells) if i != index)
+        lines = [line for line in lines if line not in elsewhere]
+        if lines:
+            found.append(lines)
+    return found
+
+
+# The text a reader sees in the article once every answer is open: text nodes that take up
+# room on the page (a Range's rectangles; a closed <details> hides its text), outside code,
+# typeset maths and scripts (MathJax keeps each formula's TeX in a script element); one string
+# per block (paragraph, list item, table cell ...).
+VISIBLE_PROSE = """() => {
+  const skip = "pre, code, script, style, .MathJax, .MathJax_Display, .MathJax_Preview, "
+    + ".math, .highlight, .widget-note";
+  const root = document.querySelector("article") || document.body;
+  const walker = document.createTreeWalker(root, NodeFilter.SHOW_TEXT);
+  const range = document.createRange();
+  const blocks = [];
+  while (walker.nextNode()) {
+    const node = walker.currentNode, element = node.parentElement;
+    if (!element || element.closest(skip) || !node.nodeValue.trim()) continue;
+    range.selectNodeContents(node);
+    if (!range.getClientRects().length) continue;
+    const block = element.closest("p, li, td, th, h1, h2, h3, h4, div, summary") || element;
+    const last = blocks[blocks.length - 1];
+    if (last && last[0] === block) last[1] += node.nodeValue;
+    else blocks.push([block, node.nodeValue]);
+  }
+  return blocks.map(b => b[1]);
+}"""
+
+# Typeset formulas wider than a box that clips them (no scrollbar), or than the page; and the
+# page's own sideways overflow.
+CLIPPED_FORMULAS = """() => {
+  const clipped = [];
+  for (const formula of document.querySelectorAll(".MathJax_Display, span.math .MathJax")) {
+    if (!formula.checkVisibility()) continue;
+    // MathJax 2's boxes can be wider than the span they sit in
+    const left = formula.getBoundingClientRect().left;
+    let right = formula.getBoundingClientRect().right;
+    for (const box of formula.querySelectorAll("nobr > span, nobr > span > span")) {
+      right = Math.max(right, box.getBoundingClientRect().right);
+    }
+    const wide = Math.max(formula.scrollWidth, right - left);
+    let box = formula.parentElement, cut = null;
+    for (; box && box !== document.body; box = box.parentElement) {
+      const overflow = getComputedStyle(box).overflowX;
+      if (overflow === "auto" || overflow === "scroll") break;  // it scrolls: fine
+      if ((overflow === "hidden" || overflow === "clip") && box.clientWidth < wide - 2) {
+        cut = box;
+        break;
+      }
+    }
+    if (cut || (box === document.body && left + wide > innerWidth + 2)) {
+      const tex = (formula.closest(".math") || formula.parentElement).querySelector("script");
+      const width = cut ? cut.clientWidth : innerWidth;
+      clipped.push(`${Math.round(wide)} px in ${width} px: `
+        + (tex ? tex.textContent : formula.textContent).trim().slice(0, 60));
+    }
+  }
+  const page = document.documentElement.scrollWidth - window.innerWidth;
+  return {clipped: clipped, page: page};
+}"""
+
+WIDGET_NOTES = """() => [...document.querySelectorAll("p.widget-note")].map(note => {
+  const box = note.closest("div.output") || note;
+  const next = box.nextElementSibling;
+  const figure = !!next && (next.tagName === "IMG" || !!next.querySelector("img"));
+  const cell = note.closest(".cell_output");
+  return {text: note.innerText, figure: figure,
+          notes: cell ? cell.querySelectorAll("p.widget-note").length : 1};
+})"""
+
+RAW_TABLE = re.compile(r"^\s*\|?\s*:?-{3,}:?\s*\|\s*:?-{3,}|\|[^|\n]+\|[^|\n]+\|", re.MULTILINE)
+RAW_TEX = re.compile(r"\$|\\[A-Za-z]{2,}|\\[()\[\]]")
+
+
+def check_page(browser, base: str, stem: str, width: int, execution, shots) -> list[str]:
+    page = browser.new_page(viewport={"width": width, "height": 900})
     failed = []
     page.on("requestfailed", lambda r: failed.append(f"{r.url} ({r.failure})"))
     page.on("response", lambda r: r.status >= 400 and failed.append(f"{r.url} (HTTP {r.status})"))
+    where = f"{stem} at {width} px"
     try:
-        page.goto(url, wait_until="load")
+        page.goto(f"{base}/{stem}.html", wait_until="load")
         problems = []
         if stem == "index":
             links = page.locator("article a.reference.internal").count()
@@ -225,50 +429,154 @@ def check_page(browser, url: str, stem: str, shots: pathlib.Path) -> list[str]:
             if links < lessons:
                 problems.append(f"index: {links} links to lessons, want the {lessons} lessons")
         else:
-            title = page.locator("article h1").first.inner_text()
-            expected = lesson_title(NOTEBOOKS / f"{stem}.ipynb")
-            if not title.startswith(expected):
-                problems.append(f"{stem}: the page's title is {title!r}, not {expected!r}")
-            # MathJax has typeset every formula of the page (and none as an error)
-            page.wait_for_function(
-                "() => window.MathJax && MathJax.isReady && MathJax.Hub.queue.pending === 0"
-                " && MathJax.Hub.queue.running === 0",
-                timeout=60_000,
-            )
-            # Sphinx's math elements (MathJax adds span.math elements of its own inside)
-            formulas = page.locator("span.math.notranslate, div.math.notranslate").count()
-            typeset = page.evaluate("MathJax.Hub.getAllJax().length")
-            errors = page.locator(".MathJax_Error, merror").count()
-            if formulas == 0 or typeset < formulas or errors:
-                problems.append(
-                    f"{stem}: {formulas} formulas, {typeset} typeset, {errors} MathJax errors"
-                )
-            images = page.eval_on_selector_all(
-                "article img", "els => els.map(e => [e.getAttribute('src'), e.naturalWidth])"
-            )
-            if not images:
-                problems.append(f"{stem}: no figure")
-            broken = [src for src, width in images if not width]
-            if broken:
-                problems.append(f"{stem}: images not loaded: {broken}")
-            for selector in (".output.error", ".output.traceback", "div.output.stderr pre"):
-                for text in page.locator(selector).all_inner_texts():
-                    if "Error" in text or "Traceback" in text:
-                        problems.append(f"{stem}: an error output: {text[:300]!r}")
-            if page.locator("p.widget-note").count() and "interact" not in page.content():
-                problems.append(f"{stem}: a widget note without an interactive cell")
+            problems += check_lesson(page, stem, where, execution, width)
+        problems += check_layout(page, where, width, lesson=stem != "index")
         page.wait_for_timeout(200)
         real = [f for f in failed if not any(probe in f for probe in MATHJAX_PROBES)]
-        problems += [f"{stem}: request failed: {f}" for f in real]
-        page.screenshot(path=str(shots / f"{stem}.png"))
+        problems += [f"{where}: request failed: {f}" for f in real]
+        if shots is not None:
+            page.screenshot(path=str(shots / f"{stem}-{width}.png"))
         return problems
     finally:
         page.close()
 
 
+def check_lesson(page, stem: str, where: str, execution, width: int) -> list[str]:
+    problems = []
+    title = page.locator("article h1").first.inner_text()
+    expected = lesson_title(NOTEBOOKS / f"{stem}.ipynb")
+    if not title.startswith(expected):
+        problems.append(f"{where}: the page's title is {title!r}, not {expected!r}")
+    # MathJax has typeset every formula of the page (and none as an error)
+    page.wait_for_function(
+        "() => window.MathJax && MathJax.isReady && MathJax.Hub.queue.pending === 0"
+        " && MathJax.Hub.queue.running === 0",
+        timeout=60_000,
+    )
+    formulas = page.locator("span.math.notranslate, div.math.notranslate").count()
+    typeset = page.evaluate("MathJax.Hub.getAllJax().length")
+    errors = page.locator(".MathJax_Error, merror").count()
+    if formulas == 0 or typeset < formulas or errors:
+        problems.append(f"{where}: {formulas} formulas, {typeset} typeset, {errors} errors")
+    clipped = page.evaluate(CLIPPED_FORMULAS)["clipped"]
+    problems += [f"{where}: a formula is cut off ({c})" for c in clipped]
+    if width != WIDTHS[0]:
+        return problems  # the rest does not depend on the width
+    problems += check_solutions(page, stem, where)  # before any <details> is opened
+    page.evaluate("document.querySelectorAll('details').forEach(d => d.open = true)")
+    for text in page.evaluate(VISIBLE_PROSE):
+        if RAW_TABLE.search(text):
+            problems.append(f"{where}: a raw pipe table: {text.strip()[:120]!r}")
+        elif match := RAW_TEX.search(text):
+            around = text[max(0, match.start() - 50) : match.end() + 50].strip()
+            problems.append(f"{where}: unrendered TeX ({match.group()!r}): {around!r}")
+    executed = execution is None or execution.path is not None
+    images = page.eval_on_selector_all(
+        "article img", "els => els.map(e => [e.getAttribute('src'), e.naturalWidth])"
+    )
+    if executed and not images:
+        problems.append(f"{where}: no figure")
+    broken = [src for src, size in images if not size]
+    if broken:
+        problems.append(f"{where}: images not loaded: {broken}")
+    for selector in (".output.error", ".output.traceback", "div.output.stderr pre"):
+        for text in page.locator(selector).all_inner_texts():
+            if "Error" in text or "Traceback" in text:
+                problems.append(f"{where}: an error output: {text[:300]!r}")
+    for note in page.evaluate(WIDGET_NOTES):
+        text = note["text"]
+        if note["notes"] > 1:
+            problems.append(f"{where}: {note['notes']} widget notes in one cell")
+        if re.search("[\U0001f000-\U0001ffff]", text):
+            problems.append(f"{where}: a widget note with an emoji (a missing glyph): {text!r}")
+        if ("below" in text or "shown once" in text) and not note["figure"]:
+            problems.append(f"{where}: a widget note names a figure below it, none is: {text!r}")
+    if execution is not None:
+        notes = page.locator(f".{site.EXECUTION_NOTE_CLASS}").all_inner_texts()
+        if execution.path is None:
+            if not any("Not executed" in n for n in notes):
+                problems.append(f"{where}: no executed copy, and no note saying so")
+        elif execution.stale:
+            commit = str(site.manifest(execution.path).get("commit") or "")[:10]
+            if not any(f"Executed at commit {commit}" in n for n in notes):
+                problems.append(f"{where}: a stale execution without its note ({commit})")
+        elif notes:
+            problems.append(f"{where}: a fresh execution with a note: {notes}")
+    return problems
+
+
+def check_solutions(page, stem: str, where: str) -> list[str]:
+    """No solution line is visible before its toggle is opened; each is once they are."""
+    exercises = solution_lines(NOTEBOOKS / f"{stem}.ipynb")
+    if not exercises:
+        return []
+    problems = []
+    visible = page.evaluate("document.body.innerText")
+    for lines in exercises:
+        seen = [line for line in lines if line in visible]
+        if seen:
+            problems.append(f"{where}: an exercise's solution is visible: {seen[0]!r}")
+    toggles = page.locator("details.hide summary:has-text('Solution')")
+    if toggles.count() < len(exercises):
+        problems.append(
+            f"{where}: {toggles.count()} Solution toggles for {len(exercises)} exercises"
+        )
+        return problems
+    for i in range(toggles.count()):
+        toggles.nth(i).click()
+    opened = page.evaluate("document.body.innerText")
+    for lines in exercises:
+        if not any(line in opened for line in lines):
+            problems.append(f"{where}: a solution is not behind its toggle: {lines[0]!r}")
+    return problems
+
+
+def check_layout(page, where: str, width: int, lesson: bool) -> list[str]:
+    """The page fits the screen; on a phone, the lesson list and "On this page" open from
+    their toggles; one search box; no empty author line; a favicon."""
+    problems = []
+    sideways = page.evaluate(CLIPPED_FORMULAS)["page"]
+    if sideways > 2:
+        problems.append(f"{where}: the page scrolls sideways by {sideways} px")
+    footer = page.locator("footer").all_inner_texts()
+    if any("Author name not set" in text for text in footer):
+        problems.append(f"{where}: the footer says 'By Author name not set'")
+    if not page.locator("link[rel~='icon']").count():
+        problems.append(f"{where}: no favicon (the browser asks for /favicon.ico, a 404)")
+    if width == WIDTHS[0]:
+        boxes = page.locator(".search-button-field:visible, .search-button:visible").count()
+        if boxes != 1:
+            problems.append(f"{where}: {boxes} search boxes")
+        return problems
+    lessons = "#pst-primary-sidebar-modal a.reference.internal, .bd-sidebar-primary a.reference"
+    toggles = [(".primary-toggle:visible", lessons, "the lesson list")]
+    if lesson:
+        contents = "#pst-secondary-sidebar-modal a.nav-link, .bd-sidebar-secondary a.nav-link"
+        toggles.append((".secondary-toggle:visible", contents, "'On this page'"))
+    for toggle, links, what in toggles:
+        button = page.locator(toggle).first
+        if not page.locator(toggle).count():
+            problems.append(f"{where}: no toggle for {what}")
+            continue
+        button.click()
+        page.wait_for_timeout(400)
+        shown = page.evaluate(
+            """(links) => [...document.querySelectorAll(links)].filter(a => {
+                 const r = a.getBoundingClientRect();
+                 return a.checkVisibility() && r.width > 0 && r.right > 0 && r.left < innerWidth;
+               }).length""",
+            links,
+        )
+        if not shown:
+            problems.append(f"{where}: {what} does not open from its toggle")
+        page.keyboard.press("Escape")
+        page.wait_for_timeout(200)
+    return problems
+
+
 def test_a_progress_bar_is_dropped():
-    view = new_output("display_data", data={site.WIDGET_VIEW: {"model_id": "bar"}})
-    nb = new_notebook(cells=[new_code_cell("train(...)", outputs=[view])])
+    bar = new_output("display_data", data={site.WIDGET_VIEW: {"model_id": "bar"}})
+    nb = new_notebook(cells=[new_code_cell("train(...)", outputs=[bar])])
     state = {
         "bar": {"model_name": "HBoxModel", "state": {"children": ["IPY_MODEL_p", "IPY_MODEL_t"]}},
         "p": {"model_name": "FloatProgressModel", "state": {"value": 10, "max": 10}},
