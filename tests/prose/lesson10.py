@@ -21,6 +21,7 @@ LESSON = "10"
 SHARES = "643869ac"  # section 2: std and share of each feature, per task
 BATCH_CLUSTERS = 8  # k of norm8 and of the sentences that split a batch over 8 clusters
 RARE_STEPS = 50  # "one successful MountainCar episode's last 50 steps"
+STREAM_STEPS, STREAM_SEED = 5_000, 0  # the config cell's stream at full budget (section 2)
 PAPER_EPSILON_MIN = 0.001  # the paper's ε floor (Table 1), the "paper's" of "70 to 100 times"
 
 
@@ -84,7 +85,88 @@ def velocity_in_thousandths(s: Sources) -> str:
     return f"{scaled:.0f}"
 
 
+def one_feature_agreement(s: Sources, scale: tuple[float, float], feature: int) -> float:
+    """The share of MountainCar's random-policy states (the stream of section 2 and Try this 1:
+    ``random_states`` of the config cell's STREAM_STEPS and STREAM_SEED at full budget) that a
+    raw-distance ClusterMemory (k = 4, distance on the state, the plot's capacity) puts in the
+    cluster a memory seeing only ``feature`` puts them in, the two fed in lockstep."""
+    return float(
+        np.mean(
+            assignments(scaled_stream(scale)) == assignments(scaled_stream(scale)[:, [feature]])
+        )
+    )
+
+
+_STREAMS = {}
+
+
+def scaled_stream(scale: tuple[float, float]) -> np.ndarray:
+    if scale not in _STREAMS:
+        from dqn_lessons.plots.lesson10 import random_states
+
+        states = random_states("MountainCar-v0", steps=STREAM_STEPS, seed=STREAM_SEED)
+        _STREAMS[scale] = (states * np.array(scale)).astype(np.float32)
+    return _STREAMS[scale]
+
+
+_ASSIGNED = {}
+
+
+def assignments(states: np.ndarray, scaling: str = "none", k: int = 4) -> np.ndarray:
+    """The cluster each state joined, as plot_standardised_clusters adds them (its capacity,
+    ``len - len % k``): the cluster whose size or centre changed with the add (public API)."""
+    from dqn_lessons.memory import ClusterMemory
+
+    key = (states.tobytes(), states.shape, scaling)
+    if key not in _ASSIGNED:
+        memory = ClusterMemory(
+            capacity=len(states) - len(states) % k,
+            state_dim=states.shape[1],
+            n_clusters=k,
+            distance_on="state",
+            distance_scaling=scaling,
+            seed=0,
+        )
+        joined = []
+        for state in states:
+            sizes, centres = memory.cluster_sizes.copy(), memory.centres.copy()
+            memory.add(state, 0, 0.0, state, False)
+            moved = ~np.isclose(memory.centres, centres, equal_nan=True).all(axis=1)
+            changed = np.flatnonzero((memory.cluster_sizes != sizes) | moved)
+            assert len(changed) == 1, changed
+            joined.append(int(changed[0]))
+        _ASSIGNED[key] = np.array(joined)
+    return _ASSIGNED[key]
+
+
+def scaled_as_velocity(s: Sources) -> str:
+    """Try this 1: velocity × 1000 makes raw clusters follow the velocity; the standardised
+    clusters do not change (the same cluster for every state, so the same sizes)."""
+    stretched = (1.0, 1000.0)
+    same = assignments(scaled_stream((1.0, 1.0)), "standardised")
+    assert np.array_equal(same, assignments(scaled_stream(stretched), "standardised"))
+    return f"{100 * one_feature_agreement(s, stretched, 1):.2f}%"
+
+
+def random_reaches_flag() -> str:
+    """MountainCar: the random policy of the task table (100 seeded episodes) never reached the
+    flag (a mean of exactly −200, the time limit's), so 'almost never' holds."""
+    from dqn_lessons.tasks import random_policy_score
+
+    return "almost never" if random_policy_score("MountainCar-v0") == -200 else "rarely"
+
+
+def flag_far(s: Sources) -> str:
+    """MountainCar's flag is more than 100 steps away in most episodes that reach it, even for
+    the trained agents of the grid (results/beyond/mountaincar_uniform, lesson 11)."""
+    returns = np.concatenate([run.scores for run in s.results("beyond")["mountaincar_uniform"]])
+    reached = returns[returns > -200]
+    return "often" if np.mean(reached < -100) > 0.5 else "sometimes"
+
+
 def train_pattern(env_ids: list[str]) -> str:
+    # section 3 also says the target network is copied every few hundred gradient steps
+    assert all(100 <= zoo(e).target_update < 1000 for e in env_ids)
     patterns = {(zoo(e).gradient_steps, zoo(e).train_every) for e in env_ids}
     assert len(patterns) == 1, patterns
     ((steps, every),) = patterns
@@ -112,7 +194,12 @@ QUOTES = {
         f"{zoo('MountainCar-v0').batch_size * RARE_STEPS / zoo('MountainCar-v0').memory_size:.2f}"
     ),
     "10.mc_cluster_share": lambda s: str(zoo("MountainCar-v0").batch_size // BATCH_CLUSTERS),
-    # section 2 (cell 643869ac)
+    "10.mc_random_reaches": lambda s: random_reaches_flag(),
+    "10.mc_flag_far": flag_far,
+    # section 2 (cell 643869ac), and the clusters of the MountainCar stream
+    "10.raw_as_position": lambda s: f"{100 * one_feature_agreement(s, (1.0, 1.0), 0):.1f}%",
+    "10.raw_as_velocity": lambda s: f"{100 * one_feature_agreement(s, (1.0, 1.0), 1):.1f}%",
+    "10.scaled_as_velocity": scaled_as_velocity,
     "10.mc_velocity_share": velocity_share,
     "10.acrobot_velocity_share": acrobot_velocities,
     "10.lunar_legs_share": lunar_legs,
