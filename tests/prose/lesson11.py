@@ -51,9 +51,25 @@ def signed(value: float) -> str:
 
 
 def loss_peaks(s: Sources) -> str:
-    peaks = [int(p) for p in re.findall(r"TD loss peaks at (\d+)×", outputs(s, COLLAPSES))]
+    """The range of the listed runs' TD-loss peaks. Section 3 also says each listed run first
+    learns, then falls: every one's best 100-episode mean is above the random policy's score."""
+    text = outputs(s, COLLAPSES)
+    peaks = [int(p) for p in re.findall(r"TD loss peaks at (\d+)×", text)]
     assert peaks, f"cell {COLLAPSES}: no 'TD loss peaks at' line"
+    pattern = r"random policy (-?[\d.]+)\);.*best 100-episode mean (-?[\d.]+)"
+    pairs = [(float(r), float(b)) for r, b in re.findall(pattern, text)]
+    assert len(pairs) == len(peaks) and all(best > random for random, best in pairs), pairs
     return f"{min(peaks)} to {max(peaks)}"
+
+
+def widest_gap_has_collapses(s: Sources) -> None:
+    """Section 2's last cell: the memory whose mean and IQM differ most has runs in section 3's
+    list of runs below a random policy (the text sends the reader there)."""
+    from dqn_lessons.stats import iqm
+
+    names = list(s.results("beyond"))
+    widest = max(names, key=lambda n: abs(scores(s, n).mean() - iqm(scores(s, n))))
+    assert widest in {name for name, _ in collapsed(s)}, widest
 
 
 def collapsed(s: Sources):
@@ -84,6 +100,12 @@ def per_difference(s: Sources) -> str:
     }
     largest = max(differences, key=lambda name: abs(differences[name]))
     assert largest == "lunarlander_per" and differences[largest] < 0, (largest, differences)
+    # the rates the section writes in its maths: the Zoo's 6.3e-4, a quarter of it 1.575e-4
+    from dqn_lessons.config import SLOW_PER_CONFIGS, zoo_config
+
+    assert zoo_config("LunarLander-v3").learning_rate == 6.3e-4
+    assert {c.learning_rate for c in SLOW_PER_CONFIGS.values()} == {1.575e-4}
+    widest_gap_has_collapses(s)
     return f"{abs(differences[largest]):.1f}"
 
 
