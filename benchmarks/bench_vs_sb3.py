@@ -86,9 +86,16 @@ def time_sb3_task(task: str, steps: int, threads: int) -> float:
     from stable_baselines3 import DQN
 
     env_id = TASKS[task].env_id
-    _, _, lr, batch, size, starts, gamma, target, freq, grad, fraction, final = ZOO_HYPERPARAMETERS[
-        env_id
-    ]
+    zoo = ZOO_HYPERPARAMETERS[env_id]
+    lr, batch, size, starts, gamma = (
+        zoo.learning_rate,
+        zoo.batch_size,
+        zoo.buffer_size,
+        zoo.learning_starts,
+        zoo.gamma,
+    )
+    target, freq, grad = zoo.target_update_interval, zoo.train_freq, zoo.gradient_steps
+    fraction, final = zoo.exploration_fraction, zoo.exploration_final_eps
     with torch_threads(threads):
         model = DQN(
             "MlpPolicy",
@@ -134,7 +141,9 @@ def time_gradient_floor(task: str, n_steps: int = 200, repeats: int = 5) -> floa
     advises: a slower block measures the machine's other work, not the floor).
     """
     spec = TASKS[task]
-    _, _, lr, batch, _, _, gamma, _, freq, grad, _, _ = ZOO_HYPERPARAMETERS[spec.env_id]
+    zoo = ZOO_HYPERPARAMETERS[spec.env_id]
+    lr, batch, gamma = zoo.learning_rate, zoo.batch_size, zoo.gamma
+    freq, grad = zoo.train_freq, zoo.gradient_steps
     grad = freq if grad == -1 else grad
     env = make_env(spec.env_id)
     state_dim, n_actions = env.observation_space.shape[0], int(env.action_space.n)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from typing import NamedTuple
 
 from .envs import ENVIRONMENTS
 from .exploration import EXPLORATIONS
@@ -36,6 +37,7 @@ __all__ = [
     "SLOW_PER_CONFIGS",
     "ZOO_SOURCE",
     "ZOO_HYPERPARAMETERS",
+    "ZooSettings",
     "zoo_config",
     "ENVIRONMENTS",
     "MEMORIES",
@@ -433,28 +435,75 @@ ZOO_SOURCE = (
 )
 """Where lesson 10's settings come from."""
 
-ZOO_HYPERPARAMETERS = {
-    # env id: (short name, Zoo values) — n_timesteps, learning_rate, batch_size, buffer_size,
-    # learning_starts, gamma, target_update_interval, train_freq, gradient_steps (-1: train_freq),
-    # exploration_fraction, exploration_final_eps; all three: net_arch [256, 256].
-    "Acrobot-v1": ("acrobot", 100_000, 6.3e-4, 128, 50_000, 0, 0.99, 250, 4, -1, 0.12, 0.1),
-    "MountainCar-v0": (
-        "mountaincar",
-        120_000,
-        4e-3,
-        128,
-        10_000,
-        1000,
-        0.98,
-        600,
-        16,
-        8,
-        0.2,
-        0.07,
+
+class ZooSettings(NamedTuple):
+    """One task's tuned DQN settings in the RL Baselines3 Zoo (:data:`ZOO_SOURCE`), named as
+    the Zoo names them; all three tasks use ``net_arch [256, 256]``."""
+
+    short: str
+    """The task's short name (``acrobot``, ``mountaincar``, ``lunarlander``)."""
+    n_timesteps: int
+    """The step budget."""
+    learning_rate: float
+    batch_size: int
+    buffer_size: int
+    learning_starts: int
+    gamma: float
+    target_update_interval: int
+    """In environment steps (:func:`zoo_config` converts it to learning steps)."""
+    train_freq: int
+    gradient_steps: int
+    """Gradient steps per ``train_freq`` environment steps; -1 means ``train_freq``."""
+    exploration_fraction: float
+    exploration_final_eps: float
+
+
+ZOO_HYPERPARAMETERS: dict[str, ZooSettings] = {
+    "Acrobot-v1": ZooSettings(
+        short="acrobot",
+        n_timesteps=100_000,
+        learning_rate=6.3e-4,
+        batch_size=128,
+        buffer_size=50_000,
+        learning_starts=0,
+        gamma=0.99,
+        target_update_interval=250,
+        train_freq=4,
+        gradient_steps=-1,
+        exploration_fraction=0.12,
+        exploration_final_eps=0.1,
+    ),
+    "MountainCar-v0": ZooSettings(
+        short="mountaincar",
+        n_timesteps=120_000,
+        learning_rate=4e-3,
+        batch_size=128,
+        buffer_size=10_000,
+        learning_starts=1000,
+        gamma=0.98,
+        target_update_interval=600,
+        train_freq=16,
+        gradient_steps=8,
+        exploration_fraction=0.2,
+        exploration_final_eps=0.07,
     ),
     # The Zoo tuned LunarLander-v2; gymnasium 1.x has only v3 (the same task, bugs fixed).
-    "LunarLander-v3": ("lunarlander", 100_000, 6.3e-4, 128, 50_000, 0, 0.99, 250, 4, -1, 0.12, 0.1),
+    "LunarLander-v3": ZooSettings(
+        short="lunarlander",
+        n_timesteps=100_000,
+        learning_rate=6.3e-4,
+        batch_size=128,
+        buffer_size=50_000,
+        learning_starts=0,
+        gamma=0.99,
+        target_update_interval=250,
+        train_freq=4,
+        gradient_steps=-1,
+        exploration_fraction=0.12,
+        exploration_final_eps=0.1,
+    ),
 }
+"""Lesson 10's tasks and the Zoo's settings for each (:class:`ZooSettings`)."""
 _TIME_LIMITS = {"Acrobot-v1": 500, "MountainCar-v0": 200, "LunarLander-v3": 1000}
 
 
@@ -487,13 +536,17 @@ def zoo_config(env_id: str) -> DQNConfig:
     """
     if env_id not in ZOO_HYPERPARAMETERS:
         raise ValueError(f"env_id must be one of {tuple(ZOO_HYPERPARAMETERS)}, got {env_id!r}")
-    short, budget, lr, batch, size, starts, gamma, target, freq, grad, fraction, final = (
-        ZOO_HYPERPARAMETERS[env_id]
+    zoo = ZOO_HYPERPARAMETERS[env_id]
+    budget, batch, freq, final = (
+        zoo.n_timesteps,
+        zoo.batch_size,
+        zoo.train_freq,
+        zoo.exploration_final_eps,
     )
-    grad = freq if grad == -1 else grad
-    starts = max(starts, batch)
+    grad = freq if zoo.gradient_steps == -1 else zoo.gradient_steps
+    starts = max(zoo.learning_starts, batch)
     return DQNConfig(
-        name=f"{short}_uniform",
+        name=f"{zoo.short}_uniform",
         env_id=env_id,
         episodes=10**9,  # never the stopping rule: the step budget is
         max_steps=budget,
@@ -501,13 +554,13 @@ def zoo_config(env_id: str) -> DQNConfig:
         max_episode_steps=_TIME_LIMITS[env_id],
         final_reward=None,
         memory="uniform",
-        memory_size=size,
+        memory_size=zoo.buffer_size,
         batch_size=batch,
         learning_starts=starts,
         train_every=freq,
         gradient_steps=grad,
-        gamma=gamma,
-        learning_rate=lr,
+        gamma=zoo.gamma,
+        learning_rate=zoo.learning_rate,
         hidden_sizes=(256, 256),
         init="torch_default",
         loss="huber",
@@ -515,8 +568,8 @@ def zoo_config(env_id: str) -> DQNConfig:
         exploration="linear",
         epsilon_start=1.0,
         epsilon_min=final,
-        epsilon_decay_steps=round(fraction * budget) - starts,
-        target_update=target * grad // freq,
+        epsilon_decay_steps=round(zoo.exploration_fraction * budget) - starts,
+        target_update=zoo.target_update_interval * grad // freq,
         per_beta_steps=budget * grad // freq,
     )
 

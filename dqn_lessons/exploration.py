@@ -44,6 +44,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .validation import check_int, check_real
+
 __all__ = [
     "DEMO_EPISODE_LENGTHS",
     "EXPLORATIONS",
@@ -66,10 +68,7 @@ RULES = ("text", "code")
 
 
 def _check_probability(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or not 0.0 <= value <= 1.0:
-        raise ValueError(f"{name} must be a probability in [0, 1], got {value!r}")
-    return value
+    return check_real(name, value, 0.0, 1.0)
 
 
 class EpsilonGreedy:
@@ -142,8 +141,7 @@ class LinearEpsilonGreedy(EpsilonGreedy):
 
     def __init__(self, start: float = 1.0, minimum: float = 0.05, steps: int = 10_000):
         super().__init__(start=start, minimum=minimum, decay=0.0)
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-            raise ValueError(f"steps must be an int >= 1, got {steps!r}")
+        check_int("steps", steps, 1)
         self.steps = steps
         self.taken = 0
 
@@ -333,8 +331,7 @@ def demo_episode_lengths(episodes: int = 40, seed: int = 3) -> np.ndarray:
     >>> demo_episode_lengths(5).shape
     (5,)
     """
-    if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
-        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    episodes = check_int("episodes", episodes, 1)
     rng = np.random.default_rng(seed)
     trend = 30.0 + 15.0 * np.arange(episodes)  # the agent improves ...
     noise = rng.lognormal(mean=0.0, sigma=0.45, size=episodes)

@@ -58,27 +58,12 @@ from .train import (
     make_run_env,
     stack_transitions,
 )
+from .validation import check_choice, check_seeds
 
 __all__ = ["MEMORY_MODES", "agent_scores", "memory_coverage", "shared_memory_seed", "train_shared"]
 
 MEMORY_MODES = ("private", "shared")
 """Where the agents' transitions go: one memory each, or one memory for all."""
-
-
-def _check_seeds(seeds) -> list[int]:
-    if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Sequence):
-        raise ValueError(f"seeds must be a list of distinct ints >= 0, got {seeds!r}")
-    seeds = list(seeds)
-    if not seeds:
-        raise ValueError("seeds must hold at least one seed (one agent per seed), got []")
-    for seed in seeds:
-        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
-            raise ValueError(f"seeds must be ints >= 0, got {seed!r}")
-        if seed < 0:
-            raise ValueError(f"seeds must be ints >= 0, got {seed}")
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct (one agent per seed), got {seeds}")
-    return [int(s) for s in seeds]
 
 
 def shared_memory_seed(seeds: Sequence[int]) -> np.random.Generator:
@@ -88,7 +73,7 @@ def shared_memory_seed(seeds: Sequence[int]) -> np.random.Generator:
     >>> int(a.integers(1000)) == int(b.integers(1000))
     True
     """
-    return np.random.default_rng(np.random.SeedSequence(_check_seeds(seeds)))
+    return np.random.default_rng(np.random.SeedSequence(check_seeds(seeds)))
 
 
 @dataclass
@@ -145,15 +130,14 @@ def train_shared(
     """
     if not isinstance(config, DQNConfig):
         raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
-    if memory not in MEMORY_MODES:
-        raise ValueError(f"memory must be one of {MEMORY_MODES}, got {memory!r}")
+    check_choice("memory", memory, MEMORY_MODES)
     if not config.scores_by_length or config.gradient_steps != 1:
         raise ValueError(
             "config: train_shared runs the paper's CartPole with one gradient step per learning "
             f"step (env_id='CartPole-v1', gradient_steps=1), got env_id={config.env_id!r}, "
             f"gradient_steps={config.gradient_steps}"
         )
-    seeds = _check_seeds(seeds)
+    seeds = check_seeds(seeds)
     with torch_threads(threads):
         return _train_shared(config, seeds, memory == "shared", progress, record_transitions)
 

@@ -58,7 +58,10 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
 
         if set(results) <= set(SLOW_PER_CONFIGS):  # lesson 10's learning-rate follow-up
             return write_follow_up_report(results, out_dir)
-        return write_tasks_report(results, out_dir)  # lesson 10's runs: one table per task
+        from .plots.tasks import plot_task_summary
+
+        # lesson 10's runs: one table per task, and the summary figure
+        return write_tasks_report(results, out_dir, plot_summary=plot_task_summary)
     if baseline not in results:
         raise ValueError(f"baseline {baseline!r} has no runs; configs: {', '.join(results)}")
     out_dir = Path(out_dir)

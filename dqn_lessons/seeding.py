@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .validation import check_seeds
+
+__all__ = ["SeedLike", "as_generator", "check_seeds", "child_seed"]
+
 SeedLike = int | np.random.Generator | None
 
 
@@ -36,24 +40,3 @@ def as_generator(seed: SeedLike) -> np.random.Generator:
 def child_seed(rng: np.random.Generator) -> int:
     """Draw a 31-bit integer seed from ``rng`` (for gymnasium resets and torch generators)."""
     return int(rng.integers(0, 2**31 - 1))
-
-
-def check_seeds(seeds) -> list[int]:
-    """A non-empty list of distinct ints >= 0, else a ValueError naming ``seeds``.
-
-    >>> check_seeds(range(3))
-    [0, 1, 2]
-    """
-    seeds = list(seeds)
-    if not seeds:
-        raise ValueError("seeds must be a non-empty sequence of ints >= 0")
-    for seed in seeds:
-        if (
-            isinstance(seed, (bool, np.bool_))
-            or not isinstance(seed, (int, np.integer))
-            or seed < 0
-        ):
-            raise ValueError(f"seeds must be ints >= 0, got {seed!r}")
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct, got {seeds}")
-    return [int(s) for s in seeds]

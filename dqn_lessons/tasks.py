@@ -14,7 +14,8 @@ gymnasium's ``reward_threshold`` for the task — the score at which it counts a
 :func:`summarise_tasks` gives, per task, the rows of :func:`dqn_lessons.stats.summarise`
 (bootstrap CIs of the mean and IQM, the difference to the uniform memory, the probability of
 improvement); :func:`write_tasks_report` writes them as ``table.md`` with the summary figure
-(``python -m dqn_lessons report results/beyond``). :func:`write_follow_up_report` does the same
+(``python -m dqn_lessons report results/beyond``; the figure is drawn by the function it is
+given: this module imports nothing from :mod:`dqn_lessons.plots`). :func:`write_follow_up_report` does the same
 for the learning-rate follow-up (:data:`~dqn_lessons.config.SLOW_PER_CONFIGS`,
 ``results/slow_per``).
 """
@@ -34,6 +35,7 @@ from .config import BEYOND_MEMORIES, SLOW_PER_CONFIGS, SLOW_PER_FACTOR, ZOO_SOUR
 from .envs import make_env
 from .seeding import as_generator, child_seed
 from .stats import COLLAPSED, COLLAPSED_NOTE, Row, format_table, summarise
+from .validation import check_int
 from .verdicts import TASK_FAMILIES, family_summary, planned_verdicts, seed_scores_of
 
 __all__ = [
@@ -102,8 +104,7 @@ def random_policy_score(env_id: str, episodes: int = 100, seed: int = 0) -> floa
     The zero of the normalised score. Seeded, so the same every time (Acrobot ≈ −499,
     MountainCar −200, LunarLander ≈ −163 with the defaults).
     """
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    check_int("episodes", episodes, 1)
     rng = as_generator(seed)
     env = make_env(env_id)
     env.reset(seed=child_seed(rng))
@@ -189,14 +190,18 @@ def _write_table(lines: list[str], out_dir: Path) -> str:
     return text
 
 
-def write_tasks_report(results, out_dir: str | os.PathLike) -> str:
-    """Write ``table.md`` (one table per task) and ``summary.png`` to ``out_dir``; return the
-    text. ``results`` is :func:`dqn_lessons.experiments.load_results` of lesson-10 runs."""
-    import matplotlib
-    import matplotlib.pyplot as plt
+def write_tasks_report(results, out_dir: str | os.PathLike, plot_summary=None) -> str:
+    """Write ``table.md`` (one table per task) to ``out_dir`` and return its text; with
+    ``plot_summary``, also ``summary.png``.
 
-    from .plots.tasks import plot_task_summary
-
+    Args:
+        results: :func:`dqn_lessons.experiments.load_results` of lesson-10 runs.
+        out_dir: the folder to write to (made if missing).
+        plot_summary: draws the summary figure, ``plot_summary(rows_by_task, verdicts=...)
+            -> Figure`` (:func:`dqn_lessons.plots.tasks.plot_task_summary`, which
+            :func:`dqn_lessons.report.write_report` passes: this module computes, the plots
+            draw); None: no figure.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scores = results.scores()
@@ -216,9 +221,14 @@ def write_tasks_report(results, out_dir: str | os.PathLike) -> str:
         lines += _task_section(task, rows)
     lines += task_verdict_lines(results)
     text = _write_table(lines, out_dir)
+    if plot_summary is None:
+        return text
+    import matplotlib
+    import matplotlib.pyplot as plt
+
     verdicts = planned_verdicts(seed_scores_of(results), families=TASK_FAMILIES)
     with matplotlib.rc_context({"figure.dpi": 100}):
-        figure = plot_task_summary(summarise_tasks(scores, normalised=True), verdicts=verdicts)
+        figure = plot_summary(summarise_tasks(scores, normalised=True), verdicts=verdicts)
         figure.savefig(out_dir / "summary.png", bbox_inches="tight")
         plt.close(figure)
     return text

@@ -32,7 +32,7 @@ from .agent import DQNAgent, torch_threads
 from .config import DQNConfig
 from .envs import make_env
 from .exploration import EpsilonGreedy, LinearEpsilonGreedy, ModifiedEpsilonGreedy
-from .memory import ClusterMemory, PrioritizedMemory, QuantileMemory, ReplayMemory
+from .memory import ClusterMemory, Memory, PrioritizedMemory, QuantileMemory, ReplayMemory
 from .seeding import as_generator, child_seed
 
 __all__ = [
@@ -83,7 +83,7 @@ class TrainResult:
         scoring_started: index of the first scored episode (0 unless the config sets
             ``score_below_epsilon``; ``-1`` if scoring never began).
         agent: the trained agent (its network can be evaluated or shown playing).
-        memory: the replay memory at the end of the run.
+        memory: the replay memory at the end of the run (a :class:`~dqn_lessons.memory.Memory`).
         transitions: every transition of the run (:class:`Transitions`), if
             ``record_transitions=True`` was passed, else ``None``.
     """
@@ -97,7 +97,7 @@ class TrainResult:
     learning_started: int
     scoring_started: int
     agent: DQNAgent = field(repr=False)
-    memory: object = field(repr=False)
+    memory: Memory = field(repr=False)
     transitions: Transitions | None = field(default=None, repr=False)
 
     @property
@@ -106,8 +106,9 @@ class TrainResult:
         return None if self.transitions is None else self.transitions.states
 
 
-def build_memory(config: DQNConfig, state_dim: int, rng: np.random.Generator):
-    """The replay memory the config asks for, drawing from ``rng``."""
+def build_memory(config: DQNConfig, state_dim: int, rng: np.random.Generator) -> Memory:
+    """The replay memory the config asks for (one of :data:`~dqn_lessons.memory.MEMORIES`),
+    drawing from ``rng``."""
     if config.memory == "uniform":
         return ReplayMemory(config.memory_size, state_dim, seed=rng)
     if config.memory == "prioritized":

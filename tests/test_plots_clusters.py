@@ -27,7 +27,7 @@ from dqn_lessons.plots.clusters import (
     plot_clusters,
     plot_weight_heatmaps,
     transitions_from_run,
-    weight_heatmap,
+    weight_grid,
     weighting_view,
 )
 from dqn_lessons.plots.training import memory_states
@@ -167,7 +167,7 @@ def test_uniform_floor_loses_what_the_paper_code_lost(memory8):
 
 @pytest.mark.parametrize("weighting", WEIGHTINGS)
 def test_heat_maps_are_finite_weights(memory8, stream, weighting):
-    heat = weight_heatmap(memory8, weighting, stream.states[0], features=(1, 3), grid=15)
+    heat = weight_grid(memory8, weighting, stream.states[0], features=(1, 3), grid=15)
     assert heat.weights.shape == (15, 15, 8)
     assert np.isfinite(heat.weights).all()
     assert (heat.weights >= 0).all() and (heat.weights <= 1 + 1e-12).all()
@@ -178,7 +178,7 @@ def test_heat_map_point_matches_the_memory_weights(stream):
     for weighting in ("normalised", "reciprocal"):
         memory = fill_cluster_memory(stream, 4, capacity=400, weighting=weighting).memory
         state = stream.states[5]
-        heat = weight_heatmap(
+        heat = weight_grid(
             memory,
             weighting,
             state,
@@ -272,9 +272,9 @@ def test_plot_functions_return_labelled_figures(memory8, stream):
         (lambda s, m: batch_composition(m, 0, s.states[0]), "batch_size"),
         (lambda s, m: batch_composition(m, 64, None, "normalised"), "state"),
         (lambda s, m: batch_composition(m, 64, s.states[0], rounding="up"), "rounding"),
-        (lambda s, m: weight_heatmap(m, "normalised", s.states[0], features=(1, 1)), "features"),
-        (lambda s, m: weight_heatmap(m, "normalised", s.states[0], features=(0, 4)), "features"),
-        (lambda s, m: weight_heatmap(m, "normalised", s.states[0], grid=1), "grid"),
+        (lambda s, m: weight_grid(m, "normalised", s.states[0], features=(1, 1)), "features"),
+        (lambda s, m: weight_grid(m, "normalised", s.states[0], features=(0, 4)), "features"),
+        (lambda s, m: weight_grid(m, "normalised", s.states[0], grid=1), "grid"),
         (lambda s, m: plot_clusters(ClusterMemory(10, 4, 2)), "memory"),
         (lambda s, m: plot_weight_heatmaps(m, s.states[0], cluster=8), "cluster"),
         (lambda s, m: fill_cluster_memory(s, 2, record_every=0), "record_every"),

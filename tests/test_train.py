@@ -249,3 +249,16 @@ def test_a_time_limit_cut_is_stored_as_not_terminated(loop):
         assert (result.scores == 5).all()
         batch = result.memory.sample(64, state=np.zeros(4, np.float32))
         assert not batch.terminated.any()
+
+
+@pytest.mark.parametrize("memory", ["uniform", "quantile", "cluster", "prioritized"])
+def test_build_memory_gives_a_memory_of_every_kind(memory):
+    from dqn_lessons.memory import MEMORIES, Memory
+    from dqn_lessons.train import build_memory
+
+    assert memory in MEMORIES
+    extra = {"n_clusters": 2} if memory == "cluster" else {}
+    config = DQNConfig(memory=memory, **extra)
+    built = build_memory(config, 4, np.random.default_rng(0))
+    assert isinstance(built, Memory)
+    assert built.capacity == config.memory_size and len(built) == 0

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from dqn_lessons.binning import equal_width_bins, tie_heavy_sample
 from dqn_lessons.checks import Checker, ExerciseNotDone, call
 from dqn_lessons.memory import QuantileMemory
-from dqn_lessons.plots.quantile import equal_width_bins, tie_heavy_sample
 
 __all__ = ["check_equal_width_counts", "check_rank_bin_batch"]
 

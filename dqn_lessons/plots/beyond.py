@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 
 from dqn_lessons.memory import SumTree
 from dqn_lessons.seeding import SeedLike, as_generator
+from dqn_lessons.validation import check_int
 
 from .training import CARTPOLE_FEATURES
 
@@ -61,8 +62,7 @@ def sumtree_frequencies(
     """
     if not isinstance(tree, SumTree):
         raise ValueError(f"tree must be a SumTree, got {type(tree).__name__}")
-    if isinstance(draws, bool) or not isinstance(draws, (int, np.integer)) or draws < 1:
-        raise ValueError(f"draws must be an int >= 1, got {draws!r}")
+    draws = check_int("draws", draws, 1)
     if not tree.total > 0:
         raise ValueError(f"tree must have a positive total, got {tree.total}")
     rng = as_generator(seed)
@@ -141,8 +141,7 @@ def max_bias(
         raise ValueError(f"n_actions must be a non-empty list of ints >= 1, got {n_actions!r}")
     if not (np.isfinite(noise) and noise > 0):
         raise ValueError(f"noise must be a finite number > 0, got {noise!r}")
-    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
-        raise ValueError(f"trials must be an int >= 1, got {trials!r}")
+    trials = check_int("trials", trials, 1)
     if not (np.isfinite(correlation) and 0.0 <= correlation <= 1.0):
         raise ValueError(f"correlation must be in [0, 1], got {correlation!r}")
     if not (np.isfinite(gap) and gap >= 0.0):

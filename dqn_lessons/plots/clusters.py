@@ -61,7 +61,7 @@ __all__ = [
     "plot_clusters",
     "plot_weight_heatmaps",
     "transitions_from_run",
-    "weight_heatmap",
+    "weight_grid",
     "weighting_view",
 ]
 
@@ -350,7 +350,7 @@ def batch_composition(
     return counts
 
 
-def weight_heatmap(
+def weight_grid(
     memory: ClusterMemory,
     weighting: str,
     current_state,
@@ -578,7 +578,7 @@ def plot_weight_heatmaps(
         squeeze=False,
     )
     for ax, weighting in zip(axes[0], weightings, strict=True):
-        heat = weight_heatmap(memory, weighting, current, features, grid)
+        heat = weight_grid(memory, weighting, current, features, grid)
         _draw_heatmap(ax, memory, heat, cluster, current, weighting)
     return fig
 
@@ -700,7 +700,7 @@ def weighting_view(
     fig, (left, right) = plt.subplots(
         1, 2, figsize=(12.0, 4.5), layout="constrained", width_ratios=(1.2, 1.0)
     )
-    heat = weight_heatmap(memory, weighting, current, features, grid)
+    heat = weight_grid(memory, weighting, current, features, grid)
     _draw_heatmap(left, memory, heat, None, current, weighting)
     counts = batch_composition(memory, batch_size, current, weighting)
     k = memory.n_clusters

@@ -48,7 +48,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from dqn_lessons.config import PAPER_CONFIGS, WEIGHTINGS, DQNConfig
+from dqn_lessons.config import PAPER_CONFIGS, DQNConfig
+from dqn_lessons.memory import WEIGHTINGS
 from dqn_lessons.plots.paper import (
     CONFIG_COLOURS,
     PAPER_REPORTED,
@@ -64,6 +65,7 @@ from dqn_lessons.readings import (  # re-exported: the prose verdicts live besid
     format_claims,
     paper_claims,
 )
+from dqn_lessons.validation import check_choice, check_int, check_seed
 
 __all__ = [
     "CANNOT_TELL",
@@ -388,13 +390,10 @@ def live_config(
     """
     if not isinstance(base, DQNConfig):
         raise ValueError(f"base must be a DQNConfig, got {type(base).__name__}")
-    for name, value, low in (("n_clusters", n_clusters, 1), ("steps", steps, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
-    if n_clusters > base.memory_size:
-        raise ValueError(f"n_clusters must be in [1, {base.memory_size}], got {n_clusters}")
-    if weighting not in WEIGHTINGS:
-        raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    n_clusters = check_int("n_clusters", n_clusters, 1, base.memory_size)
+    steps = check_int("steps", steps, 1)
+    seed = check_seed("seed", seed)
+    check_choice("weighting", weighting, WEIGHTINGS)
     return replace(
         base,
         name=f"live k={n_clusters} {weighting}",
