@@ -215,9 +215,11 @@ def check_stratified_sample(function: Callable) -> None:
 
     Cases: a generator whose uniforms are all 0.25 (a quarter into each segment), all 0.999999
     (each segment's end) and all 0 (every prefix sum on a segment's start, ``j · total / B``:
-    boundaries, including empty leaves); then full ``PrioritizedMemory`` instances (α = 0.6 and 1) sampled with a seeded
-    generator, against which the learner's slots must match exactly when given a generator
-    with the same seed (the package draws ``rng.random(batch_size)`` once per batch).
+    boundaries, including empty leaves); then full ``PrioritizedMemory`` instances (α = 0.6
+    and 1) sampled with a seeded generator, against which the learner's slots must match
+    exactly when given a generator with the same seed (the package draws
+    ``rng.random(batch_size)`` once per batch). A failure names the recipe whose slots the
+    learner's reproduce (:func:`_stratified_hint`).
 
     Args:
         function: the learner's ``stratified_sample``.

@@ -22,6 +22,7 @@ from prose.harness import Sources
 
 LESSON = "09"
 TREE = "04e9677b"  # the five-leaf sum tree and its lookups
+FREQUENCIES = "f2b7e60a"  # P(i) against the frequencies of 200 000 draws through find
 MEMORY = "dd63d8ec"  # the four-transition PrioritizedMemory and its batch
 MAX_BIAS = "aedf665f"  # E[max A] and E[B(argmax A)] with independent noise
 SHARED_UNEQUAL = "f11a4dcf"  # correlated errors; unequal true values
@@ -53,6 +54,16 @@ def _empty_leaf(s: Sources) -> str:
 def _end_of_leaf0(s: Sources) -> str:
     queries, found = _lookups(s)
     return f"leaf {found[queries.index(1.0)]}"
+
+
+def _bars_match(s: Sources) -> str:
+    """Every leaf's observed frequency within four sampling standard deviations of P(i)."""
+    expected = np.array(ast.literal_eval(s.find(LESSON, r"^P\(i\):\s+(\[[^\]]*\])", FREQUENCIES)))
+    observed = np.array(ast.literal_eval(s.find(LESSON, r"^observed:\s+(\[[^\]]*\])", FREQUENCIES)))
+    noise = float(s.find(LESSON, r"sampling noise is about ([\d.]+)", FREQUENCIES))
+    assert expected[1] == observed[1] == 0.0, (expected, observed)  # leaf 1 stays empty
+    assert np.abs(observed - expected).max() <= 4 * noise + 1e-4, (expected, observed, noise)
+    return "to match"
 
 
 def _memory_batch(s: Sources) -> tuple[list[int], list[float]]:
@@ -179,6 +190,7 @@ QUOTES = {
     "09.default_beta": lambda s: f"{_default('beta'):g}",
     "09.empty_leaf": _empty_leaf,
     "09.end_of_leaf0": _end_of_leaf0,
+    "09.bars_match": _bars_match,
     "09.top_slot_share": _top_slot_share,
     "09.per_detectable": _per_detectable,
     "09.per_alpha": lambda s: f"{_per('per_alpha'):g}",
