@@ -607,6 +607,9 @@ p.{WIDGET_NOTE_CLASS} {{ font-style: italic; border-left: 3px solid #4c72b0; pad
    for MathJax 3 output; the site typesets with MathJax 2), inline maths stays in its line */
 div.math {{ display: block; overflow-x: auto; overflow-y: hidden; max-width: 100%; }}
 span.math {{ display: inline; overflow: visible; }}
+/* MathJax's hidden MathML for screen readers names the TeX web fonts (MathJax_AMS for \\mathbb),
+   which jupyter-server-mathjax does not ship: a 404 on every page with a blackboard letter */
+span.MJX_Assistive_MathML [mathvariant] {{ font-family: inherit !important; }}
 /* an inline formula wider than its line (on a phone) scrolls in a box of its own (course.js) */
 .MathJax.wide-inline {{
   display: inline-block; max-width: 100%; overflow-x: auto; overflow-y: hidden;

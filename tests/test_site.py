@@ -36,9 +36,10 @@ from dqn_lessons.site import SiteError
 ROOT = pathlib.Path(__file__).parent.parent
 NOTEBOOKS = ROOT / "notebooks"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-# MathJax 2's HTML-CSS output probes for its TeX web font (and an about:blank font) before it
-# settles on STIX-Web, the one font jupyter-server-mathjax ships; those probes fail by design.
-MATHJAX_PROBES = ("/_static/mathjax/fonts/HTML-CSS/TeX/", "about:blank")
+# MathJax 2's HTML-CSS output probes an about:blank font while it settles on STIX-Web, the one
+# font jupyter-server-mathjax ships; that probe fails by design. (Its TeX web fonts, which it
+# does not ship, must not be asked for: course.css keeps its hidden MathML off MathJax_AMS.)
+MATHJAX_PROBES = ("about:blank",)
 WIDTHS = (1280, 390)
 
 
@@ -381,7 +382,7 @@ CLIPPED_FORMULAS = """() => {
       right = Math.max(right, box.getBoundingClientRect().right);
     }
     const wide = Math.max(formula.scrollWidth, right - left);
-    let box = formula.parentElement, cut = null;
+    let box = formula, cut = null;  // the formula may be its own scroller
     for (; box && box !== document.body; box = box.parentElement) {
       const overflow = getComputedStyle(box).overflowX;
       if (overflow === "auto" || overflow === "scroll") break;  // it scrolls: fine
