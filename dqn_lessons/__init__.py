@@ -16,7 +16,7 @@ Modules:
     stats        bootstrap confidence intervals and comparisons across seeds.
     report       the summary table and figures of a results folder.
     multiagent   lesson 09: several agents sharing one memory.
-    tasks        lesson 10: the memories on three other tasks, on one normalised scale.
+    tasks        lessons 10-11: the memories on three other tasks, on one normalised scale.
     plots        figures and widget callbacks of the lessons (plain, tested functions).
 
 Command line: ``python -m dqn_lessons {reproduce,verify,report,train,exercises,site} --help``.

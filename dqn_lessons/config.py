@@ -598,7 +598,7 @@ BEYOND_CARTPOLE_CONFIGS: dict[str, DQNConfig] = {
     for env in ZOO_HYPERPARAMETERS
     for memory, changes in BEYOND_MEMORIES.items()
 }
-"""Lesson 10's grid: each of :data:`ZOO_HYPERPARAMETERS`' environments × each of :data:`BEYOND_MEMORIES`,
+"""Lesson 11's grid (lesson 10's tasks and settings): each of :data:`ZOO_HYPERPARAMETERS`' environments × each of :data:`BEYOND_MEMORIES`,
 named ``<task>_<memory>`` (``acrobot_uniform``, ``lunarlander_norm8_std``, …)."""
 
 SLOW_PER_FACTOR = 4
@@ -614,7 +614,7 @@ SLOW_PER_CONFIGS: dict[str, DQNConfig] = {
     )
     for memory in ("uniform", "per")
 }
-"""Lesson 10's follow-up: is prioritized replay's loss on LunarLander its step size?
+"""Lesson 11's follow-up: is prioritized replay's loss on LunarLander its step size?
 
 The grid's LunarLander runs with the Zoo's learning rate (6.3e-4, tuned for uniform replay);
 these two run with a quarter of it, as Schaul et al. did for PER — prioritized replay, and

@@ -42,7 +42,7 @@ def _order(results: Results) -> list[str]:
 
 def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "cl1") -> str:
     """Write ``table.md`` and the figures of :data:`FIGURES` (those the runs allow) to
-    ``out_dir``; return the table. Lesson 10's runs (other tasks than CartPole) get
+    ``out_dir``; return the table. Lesson 11's runs (other tasks than CartPole) get
     :func:`dqn_lessons.tasks.write_tasks_report` instead (``baseline`` is then each task's
     uniform memory), and its learning-rate follow-up
     :func:`dqn_lessons.tasks.write_follow_up_report`.
@@ -56,11 +56,11 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
         from .config import SLOW_PER_CONFIGS
         from .tasks import write_follow_up_report, write_tasks_report
 
-        if set(results) <= set(SLOW_PER_CONFIGS):  # lesson 10's learning-rate follow-up
+        if set(results) <= set(SLOW_PER_CONFIGS):  # lesson 11's learning-rate follow-up
             return write_follow_up_report(results, out_dir)
         from .plots.tasks import plot_task_summary
 
-        # lesson 10's runs: one table per task, and the summary figure
+        # lesson 11's runs: one table per task, and the summary figure
         return write_tasks_report(results, out_dir, plot_summary=plot_task_summary)
     if baseline not in results:
         raise ValueError(f"baseline {baseline!r} has no runs; configs: {', '.join(results)}")

@@ -482,7 +482,7 @@ TASK_FAMILIES: tuple[Family, ...] = (
     ),
     FOLLOW_UP_FAMILY,
 )
-"""Lesson 10's families: each task's seven memories against its uniform memory, norm8 with
+"""Lesson 11's families: each task's seven memories against its uniform memory, norm8 with
 standardised distances against norm8 on each task, and the follow-up's four questions."""
 
 FAMILIES: tuple[Family, ...] = PAPER_FAMILIES + TASK_FAMILIES

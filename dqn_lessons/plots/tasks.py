@@ -1,4 +1,4 @@
-"""Lesson 10's figures: the memories on three tasks, on one normalised scale.
+"""Lesson 11's figures: the memories on three tasks, on one normalised scale.
 
 Every plotting function returns a ``Figure`` and never calls ``plt.show()``.
 """
