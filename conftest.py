@@ -14,8 +14,8 @@
   tests/widget_probe.py runs as one more cell after the lesson's (tests/test_widgets.py says
   what it checks), so each lesson is executed once for both.
 * Each lesson nbmake executed without error is kept in the site's quick cache
-  (``keep_for_the_site``), where tests/test_site.py finds it instead of executing it again;
-  that test runs last.
+  (``keep_for_the_site``), where ``python -m dqn_lessons site --quick`` renders it without
+  executing it again (tests/test_site.py, run last, reads the committed full-budget site).
 """
 
 from __future__ import annotations
@@ -142,8 +142,7 @@ def pytest_runtest_call(item):
 
 
 def failed_marker(path: pathlib.Path) -> pathlib.Path:
-    """Where a lesson's failed execution is noted, under its key (tests/test_site.py stops
-    waiting for it)."""
+    """Where a lesson's failed execution is noted, under its key (beside the quick cache)."""
     from dqn_lessons import site
 
     key = site.execution_key(path, quick=True)
@@ -159,7 +158,7 @@ def mark_failed_for_the_site(path: pathlib.Path) -> None:
 
 def keep_for_the_site(path: pathlib.Path, nb, started: float) -> None:
     """Store a lesson nbmake executed without error in the site's quick cache, under its key
-    (tests/test_site.py then builds the site without executing the lessons again)."""
+    (``python -m dqn_lessons site --quick`` then renders them without executing them)."""
     from dqn_lessons import site
 
     if path.parent.resolve() != (ROOT / "notebooks").resolve():
@@ -174,11 +173,12 @@ LESSONS_RUN = pytest.StashKey[set]()
 
 
 def pytest_collection_modifyitems(config, items):
-    """The lessons first, the site tests last (they reuse the lessons nbmake executed,
-    keep_for_the_site), and remember which lessons this session executes.
+    """The lessons first (the longest tests: started first, they finish with the rest), the
+    site tests last, and remember which lessons this session executes.
 
-    With pytest-xdist (``--dist load``) each test goes to the next free worker; the site test
-    then waits for lessons another worker is still executing (tests/test_site.py). Keeping
+    With pytest-xdist (``--dist load``) each test goes to the next free worker. (When the site
+    test built the site from the lessons nbmake executed, it waited for lessons another worker
+    was still executing; it now reads the committed executions, site/executed/.) Keeping
     the lessons and the site test on one worker with ``--dist loadgroup`` and ``xdist_group``
     marks added here did not work (pytest 9.2, pytest-xdist 3.8: the workers reported no
     groups, so each test was a scope of its own; ``bash .ci/run`` passed so: 1268 tests in
