@@ -173,8 +173,8 @@ LESSONS_RUN = pytest.StashKey[set]()
 
 
 def pytest_collection_modifyitems(config, items):
-    """The lessons first (the longest tests: started first, they finish with the rest), the
-    site tests last, and remember which lessons this session executes.
+    """The lessons first and the site tests last (kept from when the site test reused the
+    lessons nbmake executed), and remember which lessons this session executes.
 
     With pytest-xdist (``--dist load``) each test goes to the next free worker. (When the site
     test built the site from the lessons nbmake executed, it waited for lessons another worker
