@@ -116,7 +116,17 @@ def _text_rise(_s: Sources) -> str:
     return f"{math.ceil((c.epsilon_max - c.epsilon_min) / c.epsilon_increment - 1e-9)}"
 
 
+def _score_margin(_s: Sources) -> str:
+    """How far above its floor ε may be when a scored episode begins (protocol_config)."""
+    from dqn_lessons.config import PAPER_CONFIGS
+    from dqn_lessons.experiments import protocol_config
+
+    protocol = protocol_config(PAPER_CONFIGS["cl1"])
+    return f"{protocol.score_below_epsilon - protocol.epsilon_min:.2g}"
+
+
 QUOTES = {
+    "08.score_margin": _score_margin,
     "08.margin": _margin,
     "08.margin_share": _margin_share,
     "08.interval_flips": _interval_flips,

@@ -27,6 +27,7 @@ MEMORY = "dd63d8ec"  # the four-transition PrioritizedMemory and its batch
 MAX_BIAS = "aedf665f"  # E[max A] and E[B(argmax A)] with independent noise
 SHARED_UNEQUAL = "f11a4dcf"  # correlated errors; unequal true values
 TD_ERRORS = np.array([0.1, 0.5, -1.0, 3.0])  # the TD errors of cell dd63d8ec
+MULTI = "345af282"  # the multi-agent runs: scores and memory coverage per feature
 TARGET_VARIANTS = ("cl1_target", "cl1_double", "norm8_target", "norm8_double")
 
 
@@ -173,6 +174,21 @@ def _alpha1_top_draws(_s: Sources) -> str:
     return WORDS[slots.count(top)]
 
 
+def _shared_spans_more(s: Sources) -> str:
+    """Every shared memory covers at least as much of each feature as the private ones."""
+    coverage = {
+        label.strip(): np.array(ast.literal_eval(values))
+        for label, values in re.findall(
+            r"^(.{24}) agent scores .*memory coverage per feature (\[[^\]]*\])$",
+            s.outputs(LESSON, MULTI),
+            re.M,
+        )
+    }
+    private = coverage.pop("private (uniform)")
+    assert coverage and all(np.all(c >= private) for c in coverage.values()), coverage
+    return "spans more"
+
+
 def _cl1_steps(s: Sources) -> str:
     steps = np.mean([run.steps for run in s.results("paper")["cl1"]])
     return f"about {round(steps, -4):,.0f}"
@@ -207,6 +223,7 @@ QUOTES = {
     "09.alpha1_top_draws": _alpha1_top_draws,
     "09.quick_cap": _quick_cap,
     "09.cl1_steps": _cl1_steps,
+    "09.shared_spans_more": _shared_spans_more,
 }
 
 CONSTANTS = {
