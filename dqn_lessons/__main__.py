@@ -1,4 +1,4 @@
-"""Command line: ``python -m dqn_lessons {reproduce,verify,report,train,exercises} ...``
+"""Command line: ``python -m dqn_lessons {reproduce,verify,report,train,exercises,site} ...``
 (``--help`` for each).
 
     python -m dqn_lessons reproduce --seeds 10 --out results/paper      # the full grid
@@ -6,6 +6,8 @@
     python -m dqn_lessons verify results/paper --sample 2               # re-run, compare
     python -m dqn_lessons report results/paper                          # table + figures
     python -m dqn_lessons train --config norm8 --seed 3                 # one run
+    python -m dqn_lessons exercises --out exercises                     # the learner's edition
+    python -m dqn_lessons site --out _site                              # the course site
 """
 
 from __future__ import annotations

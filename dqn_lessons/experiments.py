@@ -53,6 +53,7 @@ from .config import (
     DQNConfig,
 )
 from .seeding import check_seeds
+from .validation import check_int
 
 KNOWN_CONFIGS = {
     **PAPER_CONFIGS,
@@ -493,8 +494,10 @@ def load_results(path: str | os.PathLike) -> Results:
 
 
 def resolve_configs(configs: Iterable[str | DQNConfig] | Mapping[str, DQNConfig]) -> list:
-    """Names of known configs (``PAPER_CONFIGS``, ``BEYOND_CONFIGS``) and/or DQNConfig
-    objects → a list of DQNConfigs.
+    """Names of known configs (:data:`KNOWN_CONFIGS`: ``PAPER_CONFIGS``, ``PAPER_TEXT_CONFIGS``,
+    ``PAPER_CODE_CONFIGS``, ``BEYOND_CONFIGS``, ``BEYOND_CARTPOLE_CONFIGS``,
+    ``SLOW_PER_CONFIGS``; every config of the :data:`SUITES`) and/or DQNConfig objects → a list
+    of DQNConfigs.
 
     Raises:
         ValueError: for an unknown name (listing the known ones) or two configs with one name.
@@ -563,9 +566,11 @@ def run_grid(
     """Run every (config, seed) pair under the protocol; skip pairs already on disk.
 
     Args:
-        configs: names of ``PAPER_CONFIGS`` and/or DQNConfig objects (their ``name`` names
-            the result folder); the protocol (:func:`protocol_config`, or :func:`quick_config`
-            when ``quick``) is applied to each.
+        configs: names of :data:`KNOWN_CONFIGS` (Table 1's, the text's modE, the code's
+            network and bins, lesson 09's, lesson 10's grid and its follow-up: any suite of
+            :data:`SUITES`, ``paper``, ``beyond`` or ``slow_per``) and/or DQNConfig objects
+            (their ``name`` names the result folder); the protocol (:func:`protocol_config`, or
+            :func:`quick_config` when ``quick``) is applied to each.
         seeds: distinct ints >= 0.
         out_dir: the results folder; ``out_dir/<name>/seed-<seed>.json`` per run.
         executor: any ``concurrent.futures.Executor``; None: local processes, one per core
@@ -583,12 +588,7 @@ def run_grid(
     """
     configs = resolve_configs(configs)
     seeds = check_seeds(seeds)
-    if (
-        isinstance(seeds_per_task, bool)
-        or not isinstance(seeds_per_task, int)
-        or seeds_per_task < 1
-    ):
-        raise ValueError(f"seeds_per_task must be an int >= 1, got {seeds_per_task!r}")
+    check_int("seeds_per_task", seeds_per_task, 1)
     out_dir = Path(out_dir)
     prepare = quick_config if quick else protocol_config
     meta = run_meta(

@@ -222,13 +222,9 @@ def test_nearest_centre_rejects(wrong, case, hint):
 # ----------------------------------------------------------------------------------------------
 
 
-def test_reference_handles_every_case_quickly():
-    # the learner's nearest_centre inside; the whole check runs in well under a second
-    import time
-
-    start = time.perf_counter()
+def test_reference_handles_every_case():
+    # the learner's nearest_centre inside (its time: benchmarks/bench_views.py)
     lesson06.check_cluster_stream(cluster_stream)
-    assert time.perf_counter() - start < 2.0
 
 
 def ties_to_the_last(x, centres):

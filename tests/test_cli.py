@@ -9,7 +9,7 @@ from dqn_lessons.experiments import load_run
 
 
 def test_help_for_every_command():
-    for args in ([], ["reproduce"], ["verify"], ["report"], ["train"]):
+    for args in ([], ["reproduce"], ["verify"], ["report"], ["train"], ["exercises"], ["site"]):
         out = subprocess.run(
             [sys.executable, "-m", "dqn_lessons", *args, "--help"],
             capture_output=True,

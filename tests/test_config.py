@@ -25,6 +25,44 @@ def test_cl1_is_table_1():
     assert c.memory == "uniform" and c.exploration == "epsilon"
 
 
+# Every default, written out: the paper's Table 1 and text (T), its public code (C), or the
+# course's own choice where neither says (course). Lesson 03 trains DQNConfig() as "the paper's
+# plain DQN", so a changed default must fail here, not pass by construction.
+PAPER_DEFAULTS = {
+    "memory_size": 2000,  # T
+    "batch_size": 64,  # T
+    "gamma": 0.95,  # T
+    "hidden_sizes": (64, 64),  # T (C: 3 x 64, PAPER_CODE_CONFIGS)
+    "epsilon_start": 1.0,  # C
+    "epsilon_decay": 0.001,  # T
+    "epsilon_min": 0.001,  # T
+    "epsilon_max": 0.1,  # T (modE)
+    "max_episode_steps": 4000,  # T
+    "final_reward": 0.0,  # T
+    "learning_starts": 1000,  # C
+    "learning_rate": 1e-3,  # C (Keras' Adam default)
+    "init": "he_uniform",  # C
+    "loss": "mse",  # T
+    "train_every": 1,  # C
+    "gradient_steps": 1,  # C
+    "target_update": 0,  # C (no target network)
+    "double_dqn": False,
+    "max_grad_norm": None,
+    "memory": "uniform",
+    "n_clusters": 1,  # T (cl1)
+    "exploration": "epsilon",
+    "env_id": "CartPole-v1",
+    "episodes": 1000,  # C (1000 scored episodes)
+}
+
+
+def test_the_default_config_holds_the_papers_values():
+    default = DQNConfig()
+    assert {name: getattr(default, name) for name in PAPER_DEFAULTS} == PAPER_DEFAULTS
+    cl1 = PAPER_CONFIGS["cl1"]
+    assert {name: getattr(cl1, name) for name in PAPER_DEFAULTS} == PAPER_DEFAULTS
+
+
 def test_variants_differ_only_where_table_1_says():
     cl1 = PAPER_CONFIGS["cl1"]
     expected = {

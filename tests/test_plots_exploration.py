@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import matplotlib
 
 matplotlib.use("Agg")
@@ -102,12 +100,10 @@ def test_bad_episode_lengths(lengths):
         epsilon_schedule(lengths)
 
 
-def test_view_is_fast_and_labelled():
-    started = time.perf_counter()
+def test_view_is_labelled():
+    # how long a redraw takes: benchmarks/bench_views.py
     fig = modified_epsilon_view(0.001, 0.1, 0.001, 0.1, "geometric")
-    elapsed = time.perf_counter() - started
     assert isinstance(fig, Figure)
-    assert elapsed < 1.0
     for ax in fig.axes:
         assert ax.get_xlabel() or ax is fig.axes[0]  # shared x: the label is on the bottom
         assert ax.get_ylabel() and ax.get_title()

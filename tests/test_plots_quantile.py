@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import matplotlib
 
 matplotlib.use("Agg")
@@ -124,11 +122,10 @@ def test_plot_batch_coverage_axes_are_labelled():
     plt.close(fig)
 
 
-def test_view_is_fast_and_labelled():
+def test_view_is_labelled():
+    # how long a redraw takes: benchmarks/bench_views.py
     states = skewed_memory()
-    started = time.perf_counter()
     fig = quantile_bins_view(states, bins_per_feature=16, seed=0)
-    assert time.perf_counter() - started < 1.0
     assert isinstance(fig, Figure)
     assert all(ax.get_xlabel() and ax.get_ylabel() for ax in fig.axes)
     plt.close(fig)

@@ -19,7 +19,7 @@ import pytest
 from matplotlib.animation import FuncAnimation
 from matplotlib.figure import Figure
 
-from dqn_lessons.config import PAPER_CONFIGS, DQNConfig
+from dqn_lessons.config import PAPER_CONFIGS
 from dqn_lessons.memory import ClusterMemory, QuantileMemory, ReplayMemory
 from dqn_lessons.plots.training import (
     CARTPOLE_FEATURES,
@@ -266,8 +266,3 @@ def test_animate_frames_and_html():
     assert not plt.get_fignums()  # the player's figure was closed
     with pytest.raises(ValueError, match="frames"):
         animate_frames([])
-
-
-def test_default_config_is_the_papers():
-    # the notebook relies on these being the paper's cl1 settings
-    assert PAPER_CONFIGS["cl1"] == DQNConfig()
