@@ -63,6 +63,19 @@ def _interval_flips(s: Sources) -> str:
     return flips[0] if len(flips) == 1 else ", ".join(flips[:-1]) + " and " + flips[-1]
 
 
+def _sentence(s: Sources) -> str:
+    """What section 10 says every printed verdict carries, in the sentences the package prints
+    (``Verdict.sentence``; the committed executed copy predates this format)."""
+    verdicts = _verdicts(str(s.root))
+    for verdict in verdicts.families["Table 1"]:
+        text = verdict.sentence()
+        for part in ("BCa [", "percentile [", "permutation p = ", "Holm over 6: p = ", "detect ±"):
+            assert part in text, (part, text)
+        if not verdict.intervals_agree:
+            assert "an interval alone would" in text, text
+    return "the difference these seeds could detect"
+
+
 def _iqm_gap_largest(s: Sources) -> str:
     from dqn_lessons.stats import iqm
 
@@ -130,6 +143,7 @@ QUOTES = {
     "08.margin": _margin,
     "08.margin_share": _margin_share,
     "08.interval_flips": _interval_flips,
+    "08.sentence": _sentence,
     "08.iqm_gap_largest": _iqm_gap_largest,
     "08.same_size": _same_size,
     "08.last_digit": _last_digit,

@@ -143,7 +143,12 @@ def _verdicts(root: str):
 
 
 def _per_detectable(s: Sources) -> str:
-    return f"±{_verdicts(str(s.root)).of('per', 'cl1').detectable:.1f}"
+    """The detectable difference the PER line prints (``Verdict.sentence``, the current format;
+    the committed executed copy predates it)."""
+    verdict = _verdicts(str(s.root)).of("per", "cl1")
+    value = f"±{verdict.detectable:.1f}"
+    assert f"detect {value}" in verdict.sentence(), verdict.sentence()
+    return value
 
 
 def _per(field: str):
