@@ -780,10 +780,8 @@ def verify_runs(
             )
     else:
         configs = list(results)
-    if sample is not None and (
-        isinstance(sample, bool) or not isinstance(sample, int) or sample < 1
-    ):
-        raise ValueError(f"sample must be an int >= 1, got {sample!r}")
+    if sample is not None:
+        check_int("sample", sample, 1)
     groups = []
     for name in configs:
         runs = results[name][:sample] if sample else results[name]

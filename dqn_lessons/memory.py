@@ -705,9 +705,8 @@ def largest_remainder_shares(weights, total: int) -> np.ndarray:
     w = np.asarray(weights, dtype=np.float64)
     if w.ndim != 1 or w.size == 0 or not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
         raise ValueError(f"weights must be a non-empty 1-D array >= 0 with a positive sum, got {w}")
-    if isinstance(total, (bool, np.bool_)) or not isinstance(total, (int, np.integer)) or total < 0:
-        raise ValueError(f"total must be an int >= 0, got {total!r}")
-    return _largest_remainder_shares(w / w.sum(), int(total))
+    total = check_int("total", total, 0)
+    return _largest_remainder_shares(w / w.sum(), total)
 
 
 def _largest_remainder_shares(weights: np.ndarray, total: int) -> np.ndarray:
@@ -1244,13 +1243,7 @@ class PrioritizedMemory:
         self.state_dim = check_int("state_dim", state_dim, 1)
         self.alpha = check_real("alpha", alpha, 0.0)
         self.initial_beta = check_real("beta", beta, 0.0, 1.0)
-        if (
-            isinstance(beta_steps, (bool, np.bool_))
-            or not isinstance(beta_steps, (int, np.integer))
-            or beta_steps < 0
-        ):
-            raise ValueError(f"beta_steps must be an int >= 0, got {beta_steps!r}")
-        self.beta_steps = int(beta_steps)
+        self.beta_steps = check_int("beta_steps", beta_steps, 0)
         self.epsilon = check_real("epsilon", epsilon, 0.0, low_open=True)
         self._rng = as_generator(seed)
         self._storage = _Storage(self.capacity, self.state_dim)

@@ -53,6 +53,7 @@ import numpy as np
 from scipy import stats as _scipy_stats
 
 from dqn_lessons.seeding import SeedLike, as_generator
+from dqn_lessons.validation import check_int, check_real
 
 __all__ = [
     "Estimate",
@@ -152,21 +153,11 @@ def _check_values(name: str, values, minimum: int = 1) -> np.ndarray:
 
 
 def _check_confidence(confidence) -> float:
-    if isinstance(confidence, (bool, np.bool_)) or not isinstance(
-        confidence, (int, float, np.integer, np.floating)
-    ):
-        raise ValueError(f"confidence must be a number in (0, 1), got {confidence!r}")
-    if not 0.0 < float(confidence) < 1.0:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
-    return float(confidence)
+    return check_real("confidence", confidence, 0.0, 1.0, low_open=True, high_open=True)
 
 
 def _check_resamples(n_resamples) -> int:
-    if isinstance(n_resamples, (bool, np.bool_)) or not isinstance(n_resamples, (int, np.integer)):
-        raise ValueError(f"n_resamples must be an int >= 1, got {n_resamples!r}")
-    if n_resamples < 1:
-        raise ValueError(f"n_resamples must be an int >= 1, got {n_resamples}")
-    return int(n_resamples)
+    return check_int("n_resamples", n_resamples, 1)
 
 
 # --------------------------------------------------------------------------- statistics
@@ -558,10 +549,7 @@ def format_table(rows: Sequence[Row], digits: int = 1) -> str:
     rows = list(rows)
     if not rows:
         raise ValueError("rows must not be empty")
-    if isinstance(digits, (bool, np.bool_)) or not isinstance(digits, (int, np.integer)):
-        raise ValueError(f"digits must be an int >= 0, got {digits!r}")
-    if digits < 0:
-        raise ValueError(f"digits must be an int >= 0, got {digits}")
+    digits = check_int("digits", digits, 0)
     levels = {row.confidence for row in rows}
     if len(levels) > 1:
         raise ValueError(f"rows must share one confidence level, got {sorted(levels)}")

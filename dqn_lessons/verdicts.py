@@ -47,6 +47,7 @@ from scipy import stats as _scipy_stats
 
 from .seeding import SeedLike, as_generator
 from .stats import Interval, _bootstrap, _check_values, _difference_of_means, difference_ci
+from .validation import check_int
 
 __all__ = [
     "ALPHA",
@@ -104,10 +105,7 @@ def permutation_p_value(
     """
     x = _check_values("variant", variant, minimum=2)
     y = _check_values("baseline", baseline, minimum=2)
-    if isinstance(n_resamples, bool) or not isinstance(n_resamples, (int, np.integer)):
-        raise ValueError(f"n_resamples must be an int >= 1, got {n_resamples!r}")
-    if n_resamples < 1:
-        raise ValueError(f"n_resamples must be an int >= 1, got {n_resamples}")
+    n_resamples = check_int("n_resamples", n_resamples, 1)
     result = _scipy_stats.permutation_test(
         (x, y),
         _difference_of_means,
@@ -175,8 +173,7 @@ def detectable_difference(
     for name, value in (("n_variant", n_variant), ("n_baseline", n_baseline)):
         if isinstance(value, bool) or not value >= 1:
             raise ValueError(f"{name} must be >= 1, got {value!r}")
-    if isinstance(family_size, bool) or not isinstance(family_size, int) or family_size < 1:
-        raise ValueError(f"family_size must be an int >= 1, got {family_size!r}")
+    family_size = check_int("family_size", family_size, 1)
     z = _scipy_stats.norm.ppf(1 - alpha / family_size / 2) + _scipy_stats.norm.ppf(power)
     return float(z * math.sqrt(std_variant**2 / n_variant + std_baseline**2 / n_baseline))
 
@@ -315,8 +312,7 @@ def decide_pairs(
         raise ValueError(f"margin must be a number > 0 or None, got {margin!r}")
     if not (isinstance(alpha, float) and 0 < alpha < 1):
         raise ValueError(f"alpha must be a float in (0, 1), got {alpha!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed must be an int (one stream per comparison), got {seed!r}")
+    seed = check_int("seed", seed)  # one stream per comparison
     names = {name for pair in pairs for name in pair}
     samples = {
         name: _check_values(f"run_scores[{name!r}]", run_scores[name], minimum=2)

@@ -51,6 +51,7 @@ from scipy import stats as _scipy_stats
 from dqn_lessons.plots.training import plot_scores, running_mean
 from dqn_lessons.seeding import SeedLike
 from dqn_lessons.stats import Row, summarise
+from dqn_lessons.validation import check_int, check_real
 from dqn_lessons.verdicts import verdicts_of_rows
 
 __all__ = [
@@ -162,11 +163,7 @@ def _ordered(names: Sequence[str], order: Sequence[str] | None, what: str) -> li
 def _check_window(window) -> int | None:
     if window is None:
         return None
-    if isinstance(window, (bool, np.bool_)) or not isinstance(window, (int, np.integer)):
-        raise ValueError(f"window must be an int >= 1 or None, got {window!r}")
-    if window < 1:
-        raise ValueError(f"window must be an int >= 1 or None, got {window}")
-    return int(window)
+    return check_int("window", window, 1)
 
 
 def _check_run(name: str, scored) -> np.ndarray:
@@ -376,8 +373,7 @@ def running_average_band(
     ([2.0, 4.0], True)
     """
     window = _check_window(window)
-    if isinstance(confidence, (bool, np.bool_)) or not 0.0 < float(confidence) < 1.0:
-        raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    check_real("confidence", confidence, 0.0, 1.0, low_open=True, high_open=True)
     if isinstance(runs, np.ndarray) and runs.ndim == 1:
         raise ValueError("runs must be a list of 1-D score arrays (one per seed), got one array")
     runs = [_check_run(f"runs[{i}]", run) for i, run in enumerate(runs)]

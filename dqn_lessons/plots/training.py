@@ -254,18 +254,8 @@ def memory_size_view(
     """
     visited = check_states("visited_states", visited_states)
     n = visited.shape[0]
-    if isinstance(memory_size, (bool, np.bool_)) or not isinstance(memory_size, (int, np.integer)):
-        raise ValueError(f"memory_size must be an int in [1, {n}], got {memory_size!r}")
-    if not 1 <= memory_size <= n:
-        raise ValueError(f"memory_size must be an int in [1, {n}], got {memory_size}")
-    if at_step is None:
-        at_step = n
-    if (
-        isinstance(at_step, (bool, np.bool_))
-        or not isinstance(at_step, (int, np.integer))
-        or not 1 <= at_step <= n
-    ):
-        raise ValueError(f"at_step must be an int in [1, {n}], got {at_step!r}")
+    memory_size = check_int("memory_size", memory_size, 1, n)
+    at_step = n if at_step is None else check_int("at_step", at_step, 1, n)
     held = visited[max(0, at_step - memory_size) : at_step]
     fig = plot_memory_histograms(held, visited[:at_step], feature_names=feature_names, bins=bins)
     fig.suptitle(
@@ -347,13 +337,7 @@ def episode_view(result, episode: int, window: int = 100) -> Figure:
     n = scores.size
     if n == 0:
         raise ValueError("episode: the run has no completed episodes to show")
-    if (
-        isinstance(episode, (bool, np.bool_))
-        or not isinstance(episode, (int, np.integer))
-        or not 0 <= episode < n
-    ):
-        raise ValueError(f"episode must be an int in [0, {n - 1}], got {episode!r}")
-    episode = int(episode)
+    episode = check_int("episode", episode, 0, n - 1)
     average = running_mean(scores, window)
     shown = slice(0, episode + 1)
     x = np.arange(n)
