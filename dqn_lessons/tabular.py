@@ -32,6 +32,7 @@ import gymnasium as gym
 import numpy as np
 
 from dqn_lessons.seeding import SeedLike, as_generator, child_seed
+from dqn_lessons.validation import check_int
 
 __all__ = [
     "CARTPOLE_BOUNDS",
@@ -304,8 +305,7 @@ def _check_threshold(theta: float, max_sweeps: int) -> float:
         theta = float("nan")
     if not (np.isfinite(theta) and theta > 0.0):
         raise ValueError(f"theta must be a finite number > 0, got {theta!r}")
-    if isinstance(max_sweeps, bool) or int(max_sweeps) != max_sweeps or max_sweeps < 1:
-        raise ValueError(f"max_sweeps must be an int >= 1, got {max_sweeps!r}")
+    check_int("max_sweeps", max_sweeps, 1)
     return theta
 
 
@@ -319,8 +319,7 @@ def uniform_policy(n_states: int, n_actions: int) -> np.ndarray:
     [[0.25, 0.25, 0.25, 0.25], [0.25, 0.25, 0.25, 0.25]]
     """
     for name, value in (("n_states", n_states), ("n_actions", n_actions)):
-        if isinstance(value, bool) or int(value) != value or value < 1:
-            raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+        check_int(name, value, 1)
     return np.full((int(n_states), int(n_actions)), 1.0 / int(n_actions))
 
 
@@ -558,8 +557,7 @@ def evaluate_policy(
     policy = np.asarray(policy)
     if policy.shape != (n_states,) or policy.min() < 0 or policy.max() >= n_actions:
         raise ValueError(f"policy must be ints in [0, {n_actions - 1}] of shape ({n_states},)")
-    if isinstance(episodes, bool) or int(episodes) != episodes or episodes < 1:
-        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    check_int("episodes", episodes, 1)
     rng = as_generator(seed)
     returns = np.zeros(int(episodes))
     state, _ = env.reset(seed=child_seed(rng))
@@ -711,8 +709,7 @@ def q_learning(
     1.0
     """
     n_states, n_actions = _check_discrete(env)
-    if isinstance(episodes, bool) or int(episodes) != episodes or episodes < 1:
-        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    check_int("episodes", episodes, 1)
     alpha = _check_unit_interval("alpha", alpha, low_open=True)
     gamma = _check_unit_interval("gamma", gamma)
     epsilon = _check_unit_interval("epsilon", epsilon)
@@ -832,8 +829,7 @@ def maximisation_bias(
     if method not in ("q_learning", "double_q_learning"):
         raise ValueError(f"method must be 'q_learning' or 'double_q_learning', got {method!r}")
     for name, value in (("episodes", episodes), ("runs", runs), ("n_b_actions", n_b_actions)):
-        if isinstance(value, bool) or int(value) != value or value < 1:
-            raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+        check_int(name, value, 1)
     alpha = _check_unit_interval("alpha", alpha, low_open=True)
     gamma = _check_unit_interval("gamma", gamma)
     epsilon = _check_unit_interval("epsilon", epsilon)
@@ -899,8 +895,7 @@ def discretise(observations: np.ndarray, bins: int, bounds: np.ndarray) -> np.nd
     """
     observations = np.asarray(observations, dtype=np.float64)
     bounds = np.asarray(bounds, dtype=np.float64)
-    if isinstance(bins, bool) or int(bins) != bins or bins < 1:
-        raise ValueError(f"bins must be an int >= 1, got {bins!r}")
+    check_int("bins", bins, 1)
     if observations.ndim != 2 or bounds.shape != (observations.shape[1], 2):
         raise ValueError(
             f"observations must be (N, d) and bounds (d, 2), got {observations.shape} "
@@ -940,8 +935,7 @@ def random_policy_observations(env: gym.Env, steps: int, seed: SeedLike = None) 
     >>> random_policy_observations(make_cartpole(), 50, seed=0).shape
     (50, 4)
     """
-    if isinstance(steps, bool) or int(steps) != steps or steps < 1:
-        raise ValueError(f"steps must be an int >= 1, got {steps!r}")
+    check_int("steps", steps, 1)
     if not isinstance(env.action_space, gym.spaces.Discrete):
         raise ValueError(f"env must have a Discrete action space, got {env.action_space}")
     rng = as_generator(seed)

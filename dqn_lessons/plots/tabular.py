@@ -35,6 +35,7 @@ from dqn_lessons.tabular import (
     terminal_states,
     value_iteration,
 )
+from dqn_lessons.validation import check_int
 
 __all__ = [
     "FROZEN_LAKE_ARROWS",
@@ -88,8 +89,7 @@ def running_mean(values: np.ndarray, window: int) -> np.ndarray:
     [0.0, 0.5, 1.0, 0.5]
     """
     values = np.asarray(values, dtype=np.float64)
-    if isinstance(window, bool) or int(window) != window or window < 1:
-        raise ValueError(f"window must be an int >= 1, got {window!r}")
+    window = check_int("window", window, 1)
     if values.ndim != 1:
         raise ValueError(f"values must be 1-D, got shape {values.shape}")
     cumsum = np.concatenate([[0.0], np.cumsum(values)])
