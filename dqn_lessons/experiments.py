@@ -80,6 +80,7 @@ __all__ = [
     "Run",
     "Results",
     "protocol_config",
+    "median_run",
     "quick_config",
     "resolve_configs",
     "run_grid",
@@ -808,3 +809,16 @@ def verify_runs(
     for (_, runs), fresh in zip(groups, outcomes, strict=True):
         verifications.extend(_compare(run, again) for run, again in zip(runs, fresh, strict=True))
     return verifications
+
+
+def median_run(runs: Sequence):
+    """The run whose score is the median of its config's runs (the lower one for an even count).
+
+    Raises:
+        ValueError: for no runs.
+    """
+    runs = list(runs)
+    if not runs:
+        raise ValueError("runs must hold at least one run")
+    ordered = sorted(runs, key=lambda run: run.score)
+    return ordered[(len(ordered) - 1) // 2]

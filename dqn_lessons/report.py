@@ -11,9 +11,8 @@ from pathlib import Path
 
 import matplotlib
 
-from .experiments import Results
+from .experiments import Results, median_run
 from .plots import paper
-from .plots.reproduction import median_run
 from .stats import COLLAPSED, COLLAPSED_NOTE, format_table, summarise
 from .verdicts import (
     FRESH_SEEDS_FROM,

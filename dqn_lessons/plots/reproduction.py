@@ -49,6 +49,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from dqn_lessons.config import PAPER_CONFIGS, DQNConfig
+from dqn_lessons.experiments import median_run  # re-exported: it picks a run, it draws nothing
 from dqn_lessons.memory import WEIGHTINGS
 from dqn_lessons.plots.paper import (
     CONFIG_COLOURS,
@@ -289,19 +290,6 @@ def grid_wall_time(results) -> float | None:
     if not ends:
         return None
     return float(max(ends) - min(starts))
-
-
-def median_run(runs: Sequence):
-    """The run whose score is the median of its config's runs (the lower one for an even count).
-
-    Raises:
-        ValueError: for no runs.
-    """
-    runs = list(runs)
-    if not runs:
-        raise ValueError("runs must hold at least one run")
-    ordered = sorted(runs, key=lambda run: run.score)
-    return ordered[(len(ordered) - 1) // 2]
 
 
 # --------------------------------------------------------------------------- widgets
