@@ -24,7 +24,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .verdicts import Verdict, Verdicts
+from .verdicts import Verdict, Verdicts, format_p
 
 __all__ = [
     "CANNOT_TELL",
@@ -228,7 +228,7 @@ def step_size_reading(verdicts: Verdicts) -> str:
         v = decided[key]
         return (
             f"{v.difference:+.1f} [{v.ci_bca[0]:+.1f}, {v.ci_bca[1]:+.1f}] "
-            f"(Holm-adjusted p = {v.p_adjusted:.3f})"
+            f"(Holm-adjusted {format_p(v.p_adjusted)})"
         )
 
     verb = {"gain": "**raised**", "loss": "**lowered**", "cannot tell": "changed"}
@@ -247,7 +247,8 @@ def step_size_reading(verdicts: Verdicts) -> str:
     text += f"uniform memory's mean by {interval('control')} (the control)."
     if side["rescue"] == "gain" and side["residual"] != "loss":
         text += (
-            " On these seeds, then, the smaller step removes prioritized replay's loss: what one "
+            " On these seeds, then, prioritized replay's loss is no longer seen at the smaller "
+            "step: what one "
             "alternative rate, chosen after the grid's result and run on the grid's seeds, can "
             "support is that the loss is consistent with a step too large for prioritized "
             "replay — not that the step is its only cause. Fresh seeds (`--first-seed 10`) would "

@@ -57,6 +57,7 @@ __all__ = [
     "Verdict",
     "FAMILIES",
     "FOLLOW_UP_FAMILY",
+    "format_p",
     "Family",
     "PAPER_FAMILIES",
     "TABLE1_MARGIN",
@@ -178,8 +179,12 @@ def detectable_difference(
     return float(z * math.sqrt(std_variant**2 / n_variant + std_baseline**2 / n_baseline))
 
 
-def _p(value: float) -> str:
-    """``"p = 0.022"``, or ``"p < 0.001"`` below that (never a bare 0.000)."""
+def format_p(value: float) -> str:
+    """``"p = 0.022"``, or ``"p < 0.001"`` below that (never a bare 0.000).
+
+    >>> format_p(0.0221), format_p(0.0001)
+    ('p = 0.022', 'p < 0.001')
+    """
     return "p < 0.001" if value < 0.0005 else f"p = {value:.3f}"
 
 
@@ -246,12 +251,14 @@ class Verdict:
         spec = f"+.{digits}f"
         fmt = lambda ci: f"[{ci[0]:{spec}}, {ci[1]:{spec}}]"  # noqa: E731
         corrected = (
-            f", Holm over {self.family_size}: {_p(self.p_adjusted)}" if self.family_size > 1 else ""
+            f", Holm over {self.family_size}: {format_p(self.p_adjusted)}"
+            if self.family_size > 1
+            else ""
         )
         text = (
             f"{self.variant} − {self.baseline} = {self.difference:{spec}} "
             f"(BCa {fmt(self.ci_bca)}, percentile {fmt(self.ci_percentile)}; "
-            f"{self.n_variant} vs {self.n_baseline} seeds); permutation {_p(self.p_value)}"
+            f"{self.n_variant} vs {self.n_baseline} seeds); permutation {format_p(self.p_value)}"
             f"{corrected} → {self.label()}"
         )
         if not self.intervals_agree:

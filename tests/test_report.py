@@ -57,7 +57,7 @@ def test_lesson_10s_shipped_tables_are_rebuilt_from_its_runs(tmp_path):
         "python -m dqn_lessons report results/beyond"
     )
     assert readme_table("beyond-table") == table_lines(rebuilt), (
-        "README's lesson-10 table is not the one of results/beyond/table.md: copy it over"
+        "README's lesson-11 table is not the one of results/beyond/table.md: copy it over"
     )
 
 

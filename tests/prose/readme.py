@@ -80,7 +80,7 @@ def slow_per_table() -> list[str]:
 
 
 def follow_up_reading() -> list[str]:
-    from dqn_lessons.plots.lesson10 import step_size_reading
+    from dqn_lessons.readings import step_size_reading
 
     return [step_size_reading(_task_verdicts())]
 
