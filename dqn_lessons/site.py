@@ -488,7 +488,8 @@ def prepare_page(nb):
       control (a bare Output widget) or are a progress bar gets no note.
     * Each exercise cell is shown as the learner gets it, its solution behind a toggle
       (:func:`_solution_cells`).
-    * In a pipe table's row, ``|`` inside inline maths becomes ``\\vert`` (:func:`_table_maths`).
+    * In a pipe table's row, ``|`` inside inline maths becomes ``\\vert`` (:func:`_table_maths`);
+      links to ``../docs/`` point at the site's copies of those pages (:func:`_docs_links`).
     * The saved widget state is dropped, so the page loads no widget library; HTML outputs
       lose their links to external stylesheets (:func:`_local_html`).
 
@@ -500,7 +501,7 @@ def prepare_page(nb):
     cells = []
     for cell in nb.cells:
         if cell.cell_type == "markdown":
-            cell.source = _table_maths(cell.source)
+            cell.source = _docs_links(_table_maths(cell.source))
         if cell.cell_type != "code":
             cells.append(cell)
             continue
@@ -674,8 +675,9 @@ FAVICON = (
 )
 
 
-def _index(titles: list[tuple[str, str]], quick: bool) -> str:
+def _index(titles: list[tuple[str, str]], quick: bool, docs: list[tuple[str, str]] = ()) -> str:
     rows = "\n".join(f"{i + 1}. [{title}]({stem}.ipynb)" for i, (stem, title) in enumerate(titles))
+    references = "\n".join(f"- [{title}](docs/{stem}.md)" for stem, title in docs)
     budget = (
         "These pages were executed in **quick mode** (small budgets: a smoke build)."
         if quick
@@ -691,7 +693,8 @@ ending with an honest, seeded reproduction of the paper's comparison.
 
 {budget} The controls of the interactive cells need a running kernel: open the notebooks in
 JupyterLab (`jupyter lab notebooks/`) to move them. Each exercise shows the cell you write,
-with the course's solution behind its "Solution" toggle.
+with the course's solution behind its "Solution" toggle. A lesson executed at an earlier
+commit than the one its page shows says so at its top.
 
 ## Lessons
 
@@ -703,7 +706,46 @@ with the course's solution behind its "Solution" toggle.
 
 {chr(10).join(stem + ".ipynb" for stem, _ in titles)}
 ```
+
+## Reference
+
+{references}
+
+```{{toctree}}
+:hidden:
+:maxdepth: 1
+:caption: Reference
+
+{chr(10).join("docs/" + stem + ".md" for stem, _ in docs)}
+```
 """
+
+
+DOCS = ROOT / "docs"
+_DOCS_LINK = re.compile(r"\]\(\.\./docs/([A-Za-z0-9_.-]+\.md)")
+
+
+def _docs_links(markdown: str) -> str:
+    """A lesson's links to the course's reference pages (``../docs/notation.md``) pointed at
+    their copies in the site (``docs/notation.md``).
+
+    >>> _docs_links("the [notation](../docs/notation.md) table")
+    'the [notation](docs/notation.md) table'
+    """
+    return _DOCS_LINK.sub(r"](docs/\1", markdown)
+
+
+def _copy_docs(source: Path) -> list[tuple[str, str]]:
+    """The reference pages of ``docs/`` (markdown) copied into the site's source; their stems
+    and titles."""
+    found = []
+    for page in sorted(DOCS.glob("*.md")) if DOCS.is_dir() else []:
+        (source / "docs").mkdir(exist_ok=True)
+        text = page.read_text(encoding="utf-8")
+        shutil.copy(page, source / "docs" / page.name)
+        title = next((ln[2:].strip() for ln in text.splitlines() if ln.startswith("# ")), page.stem)
+        found.append((page.stem, title))
+    return found
 
 
 def _mathjax_folder() -> Path:
@@ -730,7 +772,8 @@ def render(executions: list[Execution], out: Path, quick: bool, log=print) -> Pa
         stem = Path(execution.name).stem
         titles.append((stem, _title(nb, stem)))
         nbformat.write(nb, source / execution.name)
-    (source / "index.md").write_text(_index(titles, quick), encoding="utf-8")
+    docs = _copy_docs(source)
+    (source / "index.md").write_text(_index(titles, quick, docs), encoding="utf-8")
     (source / "conf.py").write_text(SPHINX_CONF, encoding="utf-8")
     (source / "_static" / "course.css").write_text(COURSE_CSS, encoding="utf-8")
     (source / "_static" / "course.js").write_text(COURSE_JS, encoding="utf-8")

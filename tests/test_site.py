@@ -12,7 +12,8 @@ title, every image loaded, every formula typeset, no error output, no failed req
 * no exercise's solution visible before its "Solution" toggle is opened (and there after);
 * each widget note sits just above the figure it names, one note per cell, no emoji glyph;
 * a stale execution carries its "executed at commit" note, a fresh one none; one search box,
-  no "Author name not set", a favicon, no ``_sources``/``.doctrees`` in the site.
+  no "Author name not set", a favicon, no ``_sources``/``.doctrees`` in the site, no link to a
+  page the site does not have.
 """
 
 from __future__ import annotations
@@ -290,6 +291,7 @@ def read_site(html: pathlib.Path, executions=None, shots=None) -> list[str]:
     for leftover in ("_sources", ".doctrees"):
         if (html / leftover).exists():
             problems.append(f"the site holds {leftover}/ (copies no reader needs)")
+    problems += broken_links(html)
     by_stem = {pathlib.Path(e.name).stem: e for e in executions or []}
     server = serve(html)
     base = f"http://127.0.0.1:{server.server_address[1]}"
@@ -299,7 +301,8 @@ def read_site(html: pathlib.Path, executions=None, shots=None) -> list[str]:
                 executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu"]
             )
             try:
-                for stem in ["index", *names]:
+                docs = [f"docs/{page.stem}" for page in sorted((html / "docs").glob("*.html"))]
+                for stem in ["index", *names, *docs]:
                     if (html / f"{stem}.html").exists():
                         for width in WIDTHS:
                             problems += check_page(
@@ -309,6 +312,25 @@ def read_site(html: pathlib.Path, executions=None, shots=None) -> list[str]:
                 browser.close()
     finally:
         server.shutdown()
+    return problems
+
+
+HREF = re.compile(r'<a\b[^>]*\bhref="([^"#]+)(?:#[^"]*)?"')
+
+
+def broken_links(html: pathlib.Path) -> list[str]:
+    """Links of the site's pages to a page or file of the site that is not there (a lesson's
+    link to ``../docs/notation.md`` leaves the site)."""
+    problems = []
+    for page in sorted(html.rglob("*.html")):
+        if "_static" in page.parts:
+            continue
+        for target in sorted(set(HREF.findall(page.read_text(encoding="utf-8")))):
+            if re.match(r"[a-z]+:", target):  # http:, mailto:, data: ...
+                continue
+            path = (page.parent / target).resolve()
+            if not path.is_relative_to(html.resolve()) or not path.exists():
+                problems.append(f"{page.relative_to(html)}: a link to a missing page: {target}")
     return problems
 
 
@@ -411,8 +433,16 @@ WIDGET_NOTES = """() => [...document.querySelectorAll("p.widget-note")].map(note
           notes: cell ? cell.querySelectorAll("p.widget-note").length : 1};
 })"""
 
+MATHJAX_DONE = (  # MathJax (on a page that loads it) has typeset everything it was given
+    "() => !window.MathJax || (MathJax.isReady && MathJax.Hub.queue.pending === 0"
+    " && MathJax.Hub.queue.running === 0)"
+)
 RAW_TABLE = re.compile(r"^\s*\|?\s*:?-{3,}:?\s*\|\s*:?-{3,}|\|[^|\n]+\|[^|\n]+\|", re.MULTILINE)
 RAW_TEX = re.compile(r"\$|\\[A-Za-z]{2,}|\\[()\[\]]")
+
+
+def site_lessons() -> list[str]:
+    return [p.stem for p in site.lessons(NOTEBOOKS)]
 
 
 def check_page(browser, base: str, stem: str, width: int, execution, shots) -> list[str]:
@@ -429,14 +459,20 @@ def check_page(browser, base: str, stem: str, width: int, execution, shots) -> l
             lessons = len(site.lessons(NOTEBOOKS))
             if links < lessons:
                 problems.append(f"index: {links} links to lessons, want the {lessons} lessons")
+        elif stem.startswith("docs/"):  # a reference page: its maths and its text
+            page.wait_for_function(MATHJAX_DONE, timeout=60_000)
+            clipped = page.evaluate(CLIPPED_FORMULAS)["clipped"]
+            problems += [f"{where}: a formula is cut off ({c})" for c in clipped]
+            if width == WIDTHS[0]:
+                problems += check_text(page, where)
         else:
             problems += check_lesson(page, stem, where, execution, width)
-        problems += check_layout(page, where, width, lesson=stem != "index")
+        problems += check_layout(page, where, width, lesson=stem in site_lessons())
         page.wait_for_timeout(200)
         real = [f for f in failed if not any(probe in f for probe in MATHJAX_PROBES)]
         problems += [f"{where}: request failed: {f}" for f in real]
         if shots is not None:
-            page.screenshot(path=str(shots / f"{stem}-{width}.png"))
+            page.screenshot(path=str(shots / f"{stem.replace('/', '-')}-{width}.png"))
         return problems
     finally:
         page.close()
@@ -449,11 +485,7 @@ def check_lesson(page, stem: str, where: str, execution, width: int) -> list[str
     if not title.startswith(expected):
         problems.append(f"{where}: the page's title is {title!r}, not {expected!r}")
     # MathJax has typeset every formula of the page (and none as an error)
-    page.wait_for_function(
-        "() => window.MathJax && MathJax.isReady && MathJax.Hub.queue.pending === 0"
-        " && MathJax.Hub.queue.running === 0",
-        timeout=60_000,
-    )
+    page.wait_for_function(MATHJAX_DONE, timeout=60_000)
     formulas = page.locator("span.math.notranslate, div.math.notranslate").count()
     typeset = page.evaluate("MathJax.Hub.getAllJax().length")
     errors = page.locator(".MathJax_Error, merror").count()
@@ -464,13 +496,7 @@ def check_lesson(page, stem: str, where: str, execution, width: int) -> list[str
     if width != WIDTHS[0]:
         return problems  # the rest does not depend on the width
     problems += check_solutions(page, stem, where)  # before any <details> is opened
-    page.evaluate("document.querySelectorAll('details').forEach(d => d.open = true)")
-    for text in page.evaluate(VISIBLE_PROSE):
-        if RAW_TABLE.search(text):
-            problems.append(f"{where}: a raw pipe table: {text.strip()[:120]!r}")
-        elif match := RAW_TEX.search(text):
-            around = text[max(0, match.start() - 50) : match.end() + 50].strip()
-            problems.append(f"{where}: unrendered TeX ({match.group()!r}): {around!r}")
+    problems += check_text(page, where)
     executed = execution is None or execution.path is not None
     images = page.eval_on_selector_all(
         "article img", "els => els.map(e => [e.getAttribute('src'), e.naturalWidth])"
@@ -503,6 +529,21 @@ def check_lesson(page, stem: str, where: str, execution, width: int) -> list[str
                 problems.append(f"{where}: a stale execution without its note ({commit})")
         elif notes:
             problems.append(f"{where}: a fresh execution with a note: {notes}")
+    return problems
+
+
+def check_text(page, where: str) -> list[str]:
+    """No raw pipe table, no stray ``$`` and no unrendered TeX in the text a reader sees, with
+    every answer (``<details>``) open."""
+    problems = []
+    page.evaluate("document.querySelectorAll('details').forEach(d => d.open = true)")
+    page.wait_for_function(MATHJAX_DONE, timeout=60_000)
+    for text in page.evaluate(VISIBLE_PROSE):
+        if RAW_TABLE.search(text):
+            problems.append(f"{where}: a raw pipe table: {text.strip()[:120]!r}")
+        elif match := RAW_TEX.search(text):
+            around = text[max(0, match.start() - 50) : match.end() + 50].strip()
+            problems.append(f"{where}: unrendered TeX ({match.group()!r}): {around!r}")
     return problems
 
 
@@ -551,8 +592,8 @@ def check_layout(page, where: str, width: int, lesson: bool) -> list[str]:
         return problems
     lessons = "#pst-primary-sidebar-modal a.reference.internal, .bd-sidebar-primary a.reference"
     toggles = [(".primary-toggle:visible", lessons, "the lesson list")]
-    if lesson:
-        contents = "#pst-secondary-sidebar-modal a.nav-link, .bd-sidebar-secondary a.nav-link"
+    contents = "#pst-secondary-sidebar-modal a.nav-link, .bd-sidebar-secondary a.nav-link"
+    if lesson or page.locator("article h2").count():  # a page with sections has "On this page"
         toggles.append((".secondary-toggle:visible", contents, "'On this page'"))
     for toggle, links, what in toggles:
         button = page.locator(toggle).first
