@@ -468,6 +468,8 @@ def check_page(browser, base: str, stem: str, width: int, execution, shots) -> l
         else:
             problems += check_lesson(page, stem, where, execution, width)
         problems += check_layout(page, where, width, lesson=stem in site_lessons())
+        if stem == "index" and width == WIDTHS[0]:
+            problems += check_search(page, where)  # last: it leaves for the search page
         page.wait_for_timeout(200)
         real = [f for f in failed if not any(probe in f for probe in MATHJAX_PROBES)]
         problems += [f"{where}: request failed: {f}" for f in real]
@@ -530,6 +532,21 @@ def check_lesson(page, stem: str, where: str, execution, width: int) -> list[str
         elif notes:
             problems.append(f"{where}: a fresh execution with a note: {notes}")
     return problems
+
+
+def check_search(page, where: str) -> list[str]:
+    """The search box finds the lesson that teaches the Bellman equation."""
+    page.locator(".search-button-field:visible, .search-button:visible").first.click()
+    page.keyboard.type("Bellman")
+    page.keyboard.press("Enter")
+    page.wait_for_url("**/search.html*")
+    found = page.locator("#search-results li")
+    try:
+        found.first.wait_for(timeout=20_000)
+    except Exception:  # playwright's TimeoutError: nothing found
+        return [f"{where}: searching for 'Bellman' finds nothing"]
+    hits = " ".join(found.all_inner_texts())
+    return [] if "Lesson 01" in hits else [f"{where}: searching for 'Bellman' finds {hits!r}"]
 
 
 def check_text(page, where: str) -> list[str]:
