@@ -444,11 +444,13 @@ def _solution_cells(cell) -> list:
     """An exercise cell as the page shows it: the learner's edition of the cell (its solution
     replaced by the stub of ``python -m dqn_lessons exercises``), then the teacher's cell with
     its outputs, collapsed behind a "Solution" toggle (MyST-NB's ``hide-cell``)."""
-    from .editions import clear_solutions
+    from .editions import CODE_STUB, clear_solutions, is_solution_cell
 
     stub, regions = clear_solutions(cell.source)
     if not regions:
-        return [cell]
+        if not is_solution_cell(cell):
+            return [cell]
+        stub = CODE_STUB  # nbgrader replaces a solution cell without markers whole
     learner = nbformat.v4.new_code_cell(stub)
     learner.metadata["tags"] = ["exercise"]
     cell.metadata["tags"] = [*cell.metadata.get("tags", []), "hide-cell", "solution"]

@@ -184,6 +184,11 @@ def test_an_exercise_shows_the_learners_cell_and_hides_the_solution():
     assert "hide-cell" in solution.metadata["tags"]
     assert solution.metadata["mystnb"]["code_prompt_show"] == "Solution"
     assert check.source == "f(1)"
+    whole = new_code_cell("x = 42")  # a solution cell without markers: nbgrader stubs it whole
+    whole.metadata["nbgrader"] = {"solution": True, "grade_id": "x"}
+    learner, solution = site.prepare_page(new_notebook(cells=[whole])).cells
+    assert "raise NotImplementedError" in learner.source and "42" not in learner.source
+    assert solution.source == "x = 42" and "hide-cell" in solution.metadata["tags"]
 
 
 def test_an_execution_with_an_error_is_not_cached(tmp_path):
