@@ -77,3 +77,46 @@ def test_the_import_finder_sees_every_form_of_import(tmp_path, monkeypatch):
     source.write_text("from ..exploration import epsilon_schedule\nimport numpy as np\n")
     monkeypatch.setattr(Path, "read_text", lambda self, _s=source: _s.open().read())
     assert plots_imports(fake) == []
+
+
+MOVED = {
+    # old home in the plots: (new home, names)
+    "dqn_lessons.plots.training": ("dqn_lessons.memory", ["memory_states", "feature_coverage"]),
+    "dqn_lessons.plots.exploration": (
+        "dqn_lessons.exploration",
+        ["epsilon_schedule", "EpsilonTrace", "demo_episode_lengths", "DEMO_EPISODE_LENGTHS"],
+    ),
+    "dqn_lessons.plots.quantile": (
+        "dqn_lessons.binning",
+        ["equal_width_bins", "qcut_bins", "rank_bin_counts", "batch_coverage", "tie_heavy_sample"],
+    ),
+    "dqn_lessons.plots.reproduction": (
+        "dqn_lessons.readings",
+        ["paper_claims", "format_claims", "Claim", "HOLDS", "CANNOT_TELL"],
+    ),
+    "dqn_lessons.plots.lesson10": ("dqn_lessons.readings", ["step_size_reading", "FOLLOW_UP"]),
+    "dqn_lessons.plots.clusters": ("dqn_lessons.memory", ["WEIGHTINGS"]),
+}
+
+
+@pytest.mark.parametrize("old", list(MOVED))
+def test_what_moved_out_of_the_plots_keeps_its_old_name(old):
+    import importlib
+
+    new, names = MOVED[old]
+    old_module, new_module = importlib.import_module(old), importlib.import_module(new)
+    for name in names:
+        assert getattr(old_module, name) is getattr(new_module, name), name
+
+
+def test_each_set_of_allowed_values_is_defined_once():
+    from dqn_lessons import config, exploration, memory
+
+    assert config.WEIGHTINGS is memory.WEIGHTINGS
+    assert config.MEMORIES is memory.MEMORIES
+    assert config.BINNINGS is memory.QUANTILE_BINNINGS
+    assert config.DISTANCES is memory.DISTANCES_ON
+    assert config.DISTANCE_SCALINGS is memory.DISTANCE_SCALINGS
+    assert config.EXPLORATIONS is exploration.EXPLORATIONS
+    assert config.EPSILON_MODES is exploration.MODES
+    assert config.EPSILON_RULES is exploration.RULES
