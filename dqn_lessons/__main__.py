@@ -368,15 +368,14 @@ def _train_one(args, command: str) -> int:
     prepare = quick_config if args.quick else protocol_config
     # the grid's engine, so that this run equals the grid's run of the same config and seed
     result = train_many(prepare(KNOWN_CONFIGS[args.config]), [args.seed], progress=True)[0]
-    scored = result.scores[result.scoring_started :] if result.scoring_started >= 0 else []
-    window = result.config.score_last_episodes
+    scored, window = result.scored, result.config.score_last_episodes
     if len(scored) == 0:
         print(f"{args.config} seed {args.seed}: no scored episode within {result.steps} steps")
     else:
-        counted = scored[-window:] if window else scored
-        which = f"the last {len(counted)} of {len(scored)}" if window else f"{len(scored)}"
+        counted = min(window, len(scored)) if window else len(scored)
+        which = f"the last {counted} of {len(scored)}" if window else f"{len(scored)}"
         print(
-            f"{args.config} seed {args.seed}: score {counted.mean():.1f} over {which} "
+            f"{args.config} seed {args.seed}: score {result.score:.1f} over {which} "
             f"scored episodes ({result.steps} steps, {result.seconds:.0f} s)"
         )
     if args.out is not None:

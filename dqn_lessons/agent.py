@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import copy
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import NamedTuple
 
@@ -172,10 +172,20 @@ class DQNAgent:
 
     def act(self, state: np.ndarray, epsilon: float) -> int:
         """ε-greedy action: random with probability ``epsilon``, else argmax_a Q(state, a)."""
-        if self.rng.random() < epsilon:
-            return int(self.rng.integers(self.n_actions))
+        return self.choose(epsilon, lambda: self.greedy(state))
+
+    def greedy(self, state: np.ndarray) -> int:
+        """argmax_a Q(state, a) (the first of tied actions)."""
         with torch.inference_mode():
             return int(self.online(torch.from_numpy(state)).argmax())
+
+    def choose(self, epsilon: float, greedy: Callable[[], int]) -> int:
+        """The ε-greedy draw: with probability ``epsilon`` a uniformly random action, else
+        ``greedy()``. Every loop draws through this method (one ``rng.random()``, then one
+        ``rng.integers`` when exploring), so a seed's draws do not depend on the loop."""
+        if self.rng.random() < epsilon:
+            return int(self.rng.integers(self.n_actions))
+        return int(greedy())
 
     def learn(self, batch: Batch) -> float:
         """One gradient step on ``batch``; returns the loss (the mean squared TD error, or the

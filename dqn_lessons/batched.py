@@ -5,9 +5,10 @@ costs ≈ 0.5 ms, mostly fixed overhead. Stacking the weights of S agents into `
 tensors turns S small matrix products into one batched product (``torch.baddbmm``), so the
 overhead is paid once per step for all S agents instead of S times.
 
-Nothing else is shared: each seed has its own environment, replay memory, ε schedule and
-random generator, drawn in the same order as in :func:`dqn_lessons.train.train`, and its own
-slice of the stacked weights. Adam is elementwise, so one Adam over the stacked tensors is S
+Nothing else is shared: each seed is a :class:`~dqn_lessons.train.SeedRun`, the object
+:func:`dqn_lessons.train.train` runs, with its own environment, replay memory, ε schedule and
+random generator, and its own slice of the stacked weights; only the greedy actions and the
+gradient steps come from the stacked networks. Adam is elementwise, so one Adam over the stacked tensors is S
 independent Adams; the loss is the *sum* of the per-seed mean losses, so each slice's
 gradient is its own seed's gradient. ``tests/test_batched.py`` checks one batched learning
 step against S single-agent steps on the same data.
@@ -33,17 +34,25 @@ import ctypes.util
 import time
 from collections.abc import Sequence
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 import torch
 from torch import nn
 from tqdm.auto import tqdm
 
-from .agent import DQNAgent, apply_gradient_step, target_network_values, td_loss, torch_threads
+from .agent import (
+    DQNAgent,
+    apply_gradient_step,
+    bootstrap_targets,
+    target_network_values,
+    td_loss,
+    torch_threads,
+)
 from .config import DQNConfig
 from .memory import Batch
-from .seeding import as_generator, check_seeds, child_seed
-from .train import EpisodeLog, TrainResult, build_exploration, build_memory, make_run_env
+from .seeding import check_seeds
+from .train import SeedRun, TrainResult
 
 __all__ = ["BatchedQNetwork", "SliceAdam", "train_many"]
 
@@ -309,7 +318,7 @@ class _BatchedLearner:
         )
         s, s2 = torch.from_numpy(states), torch.from_numpy(next_states)
         a = torch.from_numpy(actions).unsqueeze(2)
-        r, not_done = torch.from_numpy(rewards), 1.0 - torch.from_numpy(terminated)
+        r, terminated = torch.from_numpy(rewards), torch.from_numpy(terminated)
         # Unlike the single agent, Q(s') gets its own forward without autograd: with S
         # stacked networks the backward pass dominates, and a stacked (s, s') forward would
         # make it twice as long (benchmarks/bench_train_many.py).
@@ -319,7 +328,7 @@ class _BatchedLearner:
                 next_value = self.online(s2).max(dim=2).values
         else:
             next_value = target_network_values(s2, self.online, self.target, self.double_dqn)
-        target = r + self.gamma * not_done * next_value
+        target = bootstrap_targets(r, next_value, terminated, self.gamma)
         td_errors = q.gather(2, a).squeeze(2) - target
         losses = td_loss(td_errors, self.loss)
         if batches[0].weights is not None:
@@ -350,41 +359,6 @@ class _BatchedLearner:
                     ):
                         mine[torch.from_numpy(due)] = theirs[torch.from_numpy(due)]
         return per_seed.detach().numpy()
-
-
-class _Run:
-    """Everything one seed owns, built in the same order as in ``train``."""
-
-    def __init__(self, config: DQNConfig):
-        self.config = config
-        self.rng = as_generator(config.seed)
-        self.env = make_run_env(config)
-        state_dim = self.env.observation_space.shape[0]
-        self.agent = DQNAgent(state_dim, int(self.env.action_space.n), config, self.rng)
-        self.memory = build_memory(config, state_dim, self.rng)
-        self.exploration = build_exploration(config)
-        self.log = EpisodeLog(config)
-        self.state, _ = self.env.reset(seed=child_seed(self.rng))
-        self.steps = 0
-        self.seconds = 0.0
-        self._new_episode()
-
-    def _new_episode(self) -> None:
-        self.log.begin_episode(self.exploration.base_epsilon)
-        self.steps_in_episode, self.loss_sum, self.loss_count, self.epsilon = 0, 0.0, 0, 1.0
-        self.episode_return = 0.0
-
-    def end_episode(self) -> None:
-        config = self.config
-        score = self.steps_in_episode if config.scores_by_length else self.episode_return
-        self.exploration.end_episode(score)
-        self.log.end_episode(score, self.epsilon, self.loss_sum, self.loss_count)
-        self.state, _ = self.env.reset()
-        self._new_episode()
-
-    def result(self) -> TrainResult:
-        self.env.close()
-        return self.log.result(self.steps, self.seconds, self.agent, self.memory)
 
 
 def train_many(
@@ -419,14 +393,24 @@ def train_many(
         return _train_many(config, seeds, progress)
 
 
+class _StackedGreedy:
+    """The greedy actions of every active seed, from one forward of the stacked networks,
+    computed the first time a seed asks (never, in a step where every seed explores)."""
+
+    def __init__(self, learner: _BatchedLearner, states: np.ndarray):
+        self.learner, self.states, self.actions = learner, states, None
+
+    def __call__(self, i: int) -> int:
+        if self.actions is None:
+            self.actions = self.learner.greedy(self.states)
+        return int(self.actions[i])
+
+
 def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[TrainResult]:
-    runs = [_Run(replace(config, seed=seed)) for seed in seeds]
+    runs = [SeedRun(replace(config, seed=seed)) for seed in seeds]
     # Only a cluster memory's length can fall behind the step count (see the module docstring).
     per_seed_start = config.memory == "cluster"
     learner = _BatchedLearner([run.agent for run in runs], config, per_seed_start=per_seed_start)
-    n_actions = runs[0].agent.n_actions
-    wants_state = config.memory == "cluster" and config.weighting != "uniform"
-    prioritized = config.memory == "prioritized"
     max_steps = config.max_steps if config.max_steps is not None else np.inf
     start_time = time.perf_counter()
     total_steps = 0
@@ -434,57 +418,28 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
 
     active = list(runs)  # active[i] owns slice i of the learner's stacked weights
     while active and total_steps < max_steps:
-        # each seed learns once ITS memory holds learning_starts transitions, as it would alone
-        learning = np.array([len(run.memory) >= config.learning_starts for run in active])
-        states = np.stack([run.state for run in active])
-        greedy = None
-        next_states, dones = [], []
+        # 1. act (each seed learns once ITS memory holds learning_starts transitions, as it
+        # would alone), 2. step and 3. store, seed by seed; one forward for the greedy actions
+        greedy = _StackedGreedy(learner, np.stack([run.state for run in active]))
         for i, run in enumerate(active):
-            # 1. act: ε-greedy, the same draws in the same order as DQNAgent.act
-            if learning[i]:
-                run.epsilon = run.exploration.step(run.steps_in_episode)
-            if run.rng.random() < run.epsilon:
-                action = int(run.rng.integers(n_actions))
-            else:
-                if greedy is None:
-                    greedy = learner.greedy(states)  # one forward for every seed
-                action = int(greedy[i])
-            # 2. step, 3. store (bootstrap stops only at termination)
-            next_state, reward, terminated, truncated, _ = run.env.step(action)
-            run.memory.add(run.state, action, reward, next_state, terminated)
-            run.steps += 1
-            run.steps_in_episode += 1
-            run.episode_return += float(reward)
-            next_states.append(next_state)
-            dones.append(terminated or truncated)
+            run.store(run.act(partial(greedy, i)))
         total_steps += 1
         # 4. sample and learn: batched gradient steps for every active seed
-        if learning.any() and total_steps % config.train_every == 0:
+        learns = np.array([run.learns_now() for run in active])
+        if learns.any():
             for _ in range(config.gradient_steps):
                 batches = [
-                    run.memory.sample(
-                        config.batch_size, state=next_states[i] if wants_state else None
-                    )
-                    if learning[i]
-                    else _placeholder_batch(config.batch_size, states.shape[1])
+                    run.sample()
+                    if learns[i]
+                    else _placeholder_batch(config.batch_size, run.state_dim)
                     for i, run in enumerate(active)
                 ]
-                losses = learner.learn(batches, learning)
-                for i, (run, loss) in enumerate(zip(active, losses.tolist(), strict=True)):
-                    if not learning[i]:
-                        continue
-                    run.loss_sum += loss
-                    run.loss_count += 1
-                    if prioritized:
-                        run.memory.update_priorities(batches[i].indices, learner.last_td_errors[i])
+                losses = learner.learn(batches, learns).tolist()
+                for i, run in enumerate(active):
+                    if learns[i]:
+                        run.learned(batches[i], losses[i], learner.last_td_errors[i])
         # 5. episodes that ended; seeds that are done leave the stacked networks
-        finished = []
-        for i, run in enumerate(active):
-            run.state = next_states[i]
-            if dones[i]:
-                run.end_episode()
-                if run.log.finished:
-                    finished.append(i)
+        finished = [i for i, run in enumerate(active) if run.advance() and run.finished]
         if finished:
             active = _retire(active, finished, learner, start_time)
         if total_steps % TRIM_EVERY == 0:
@@ -510,7 +465,7 @@ def _placeholder_batch(batch_size: int, state_dim: int) -> Batch:
     )
 
 
-def _retire(active: list[_Run], finished: list[int], learner: _BatchedLearner, start_time):
+def _retire(active: list[SeedRun], finished: list[int], learner: _BatchedLearner, start_time):
     """Give finished seeds their final weights, drop their slices; return the still active."""
     for i in finished:
         learner.online.copy_into(i, active[i].agent.online)

@@ -19,6 +19,8 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import NamedTuple
 
+import numpy as np
+
 from .envs import ENVIRONMENTS
 from .exploration import EXPLORATIONS
 from .exploration import MODES as EPSILON_MODES
@@ -39,6 +41,8 @@ __all__ = [
     "ZOO_HYPERPARAMETERS",
     "ZooSettings",
     "zoo_config",
+    "scored_episodes",
+    "run_score",
     "ENVIRONMENTS",
     "MEMORIES",
     "WEIGHTINGS",
@@ -624,3 +628,30 @@ seeds included, is the grid's. ``reproduce --suite slow_per`` writes them to ``r
 >>> {name: config.learning_rate for name, config in SLOW_PER_CONFIGS.items()}
 {'lunarlander_uniform_lr4': 0.0001575, 'lunarlander_per_lr4': 0.0001575}
 """
+
+
+def scored_episodes(scores: np.ndarray, scoring_started: int) -> np.ndarray:
+    """The scores of a run's scored episodes: those from ``scoring_started`` on (none if
+    scoring never began, ``scoring_started == -1``).
+
+    >>> scored_episodes(np.array([9, 12, 30, 41]), 2).tolist(), scored_episodes(np.array([9]), -1).size
+    ([30, 41], 0)
+    """
+    scores = np.asarray(scores)
+    return scores[:0] if scoring_started < 0 else scores[scoring_started:]
+
+
+def run_score(scored: np.ndarray, last_episodes: int | None = None) -> float:
+    """A run's score: the mean of its scored episodes, or of the last ``last_episodes`` of
+    them (``DQNConfig.score_last_episodes``: lesson 10's tasks).
+
+    Raises:
+        ValueError: if there is no scored episode.
+
+    >>> run_score(np.array([30, 41])), run_score(np.array([10.0, 20.0, 60.0]), last_episodes=2)
+    (35.5, 40.0)
+    """
+    scored = np.asarray(scored)
+    if scored.size == 0:
+        raise ValueError("the run has no scored episode: it has no score")
+    return float(scored[-last_episodes:].mean() if last_episodes else scored.mean())

@@ -51,7 +51,10 @@ from .config import (
     PAPER_TEXT_CONFIGS,
     SLOW_PER_CONFIGS,
     DQNConfig,
+    run_score,
+    scored_episodes,
 )
+from .exploration import SCORING_MARGIN
 from .seeding import check_seeds
 from .validation import check_int
 
@@ -100,8 +103,6 @@ STEP_CAP = 1_500_000
 """Environment steps after which a run stops even if it has not finished its scored
 episodes: 1000 scored episodes at an average score of ≈ 1500. At the paper's scores (≈ 250) a
 run takes ≈ 260 000 steps."""
-SCORING_MARGIN = 0.01
-"""Scoring begins once the base ε ≤ ε_min + this (the paper's code)."""
 
 
 def protocol_config(config: DQNConfig) -> DQNConfig:
@@ -177,19 +178,17 @@ class Run:
 
     @property
     def scored(self) -> np.ndarray:
-        """(n,): the scores of the scored episodes."""
-        if self.scoring_started < 0:
-            return self.scores[:0]
-        return self.scores[self.scoring_started :]
+        """(n,): the scores of the scored episodes (:func:`~dqn_lessons.config.scored_episodes`)."""
+        return scored_episodes(self.scores, self.scoring_started)
 
     @property
     def score(self) -> float:
-        """The run's score: the mean of its scored episodes, or of the last
-        ``config.score_last_episodes`` of them (ValueError if it has none)."""
+        """The run's score (:func:`~dqn_lessons.config.run_score`): the mean of its scored
+        episodes, or of the last ``config.score_last_episodes`` of them (ValueError if it has
+        none)."""
         if self.scored.size == 0:
             raise ValueError(f"{self.name} seed {self.seed} has no scored episode")
-        window = self.config.score_last_episodes
-        return float(self.scored[-window:].mean() if window else self.scored.mean())
+        return run_score(self.scored, self.config.score_last_episodes)
 
 
 class Results(dict):
@@ -272,7 +271,7 @@ def _floats(values: np.ndarray, digits: int = 6) -> list:
 def _result_record(result, meta: dict) -> dict:
     """A JSON-ready record of one :class:`~dqn_lessons.train.TrainResult`."""
     config = result.config
-    scored = 0 if result.scoring_started < 0 else len(result.scores) - result.scoring_started
+    scored = len(result.scored)
     return {
         "format": FORMAT,
         "name": config.name,

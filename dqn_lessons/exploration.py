@@ -53,6 +53,7 @@ __all__ = [
     "EpsilonTrace",
     "LinearEpsilonGreedy",
     "ModifiedEpsilonGreedy",
+    "SCORING_MARGIN",
     "demo_episode_lengths",
     "epsilon_schedule",
 ]
@@ -69,6 +70,11 @@ RULES = ("text", "code")
 
 def _check_probability(name: str, value: float) -> float:
     return check_real(name, value, 0.0, 1.0)
+
+
+SCORING_MARGIN = 0.01
+"""The paper code's margin: scoring (lesson 08's protocol) and the code rule's rise begin at
+the first episode that starts with base ε ≤ ε_min + this."""
 
 
 class EpsilonGreedy:
@@ -208,7 +214,7 @@ class ModifiedEpsilonGreedy(EpsilonGreedy):
         increment: float = 0.001,
         mode: str = "linear",
         rule: str = "text",
-        scoring_margin: float = 0.01,
+        scoring_margin: float = SCORING_MARGIN,
     ):
         super().__init__(start=start, minimum=minimum, decay=decay)
         self.maximum = _check_probability("maximum", maximum)
@@ -408,7 +414,7 @@ def epsilon_schedule(
     modified: bool = True,
     prior_scores: Sequence[float] = (),
     rule: str = "text",
-    scoring_margin: float = 0.01,
+    scoring_margin: float = SCORING_MARGIN,
 ) -> EpsilonTrace:
     """Drive an exploration schedule through episodes of the given lengths and record ε.
 

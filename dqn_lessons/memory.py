@@ -118,8 +118,11 @@ class Memory(Protocol):
 
     :class:`ReplayMemory`, :class:`QuantileMemory`, :class:`ClusterMemory` and
     :class:`PrioritizedMemory` all satisfy it (``isinstance(memory, Memory)`` checks the names);
-    only prioritized replay adds ``update_priorities``. ``sample`` takes the agent's current
-    ``state`` always; only the weighted cluster memories read it.
+    ``sample`` takes the agent's current ``state`` always; only the weighted cluster memories
+    read it. ``learned(batch, td_errors)`` is told of every gradient step on a batch it gave:
+    prioritized replay sets the batch's new priorities (:meth:`PrioritizedMemory.update_priorities`),
+    the other memories ignore it (as Dopamine's replay buffers do), so no training loop
+    needs to ask which memory it has.
     """
 
     capacity: int
@@ -132,6 +135,8 @@ class Memory(Protocol):
     def add(self, state, action, reward, next_state, terminated) -> None: ...
 
     def sample(self, batch_size: int, state=None) -> Batch: ...
+
+    def learned(self, batch: Batch, td_errors) -> None: ...
 
 
 # ----------------------------------------------------------------------------------------------
@@ -330,6 +335,9 @@ class ReplayMemory:
         self._next_slot = (self._next_slot + 1) % self.capacity
         self._size = min(self._size + 1, self.capacity)
 
+    def learned(self, batch: Batch, td_errors) -> None:
+        """A gradient step on ``batch``: ignored (the uniform memory uses no TD errors)."""
+
     def sample(self, batch_size: int, state=None) -> Batch:
         """Draw ``batch_size`` stored transitions uniformly, with replacement.
 
@@ -491,6 +499,9 @@ class QuantileMemory:
         self._storage.write(slot, *transition)
         self._next_slot = (slot + 1) % self.capacity
         self._size = min(self._size + 1, self.capacity)
+
+    def learned(self, batch: Batch, td_errors) -> None:
+        """A gradient step on ``batch``: ignored (the quantile memory uses no TD errors)."""
 
     def sample(self, batch_size: int, state=None) -> Batch:
         """Draw one transition from each bin of each feature (``batch_size // d`` per feature).
@@ -988,6 +999,9 @@ class ClusterMemory:
             return _normalised_weights(distances)
         return _reciprocal_weights(distances)
 
+    def learned(self, batch: Batch, td_errors) -> None:
+        """A gradient step on ``batch``: ignored (the cluster memory uses no TD errors)."""
+
     def sample(self, batch_size: int, state=None) -> Batch:
         """Draw exactly ``batch_size`` transitions, each cluster's share uniformly within it.
 
@@ -1322,6 +1336,11 @@ class PrioritizedMemory:
         weights = (priorities.min() / priorities) ** beta
         batch = self._storage.gather(slots)
         return batch._replace(weights=weights.astype(np.float32))
+
+    def learned(self, batch: Batch, td_errors) -> None:
+        """Told of a gradient step on ``batch``: its transitions' new TD errors become their
+        priorities (:meth:`update_priorities` of ``batch.indices``)."""
+        self.update_priorities(batch.indices, td_errors)
 
     def update_priorities(self, indices, td_errors) -> None:
         """Set the priorities of ``indices`` to ``(|td_error| + epsilon)^alpha``.

@@ -41,23 +41,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from .agent import DQNAgent, torch_threads
-from .config import DQNConfig
+from .agent import torch_threads
+from .config import DQNConfig, scored_episodes
 from .memory import feature_coverage, memory_states
-from .seeding import as_generator, child_seed
-from .train import (
-    EpisodeLog,
-    TrainResult,
-    build_exploration,
-    build_memory,
-    make_run_env,
-    stack_transitions,
-)
+from .train import SeedRun, TrainResult, build_memory, make_run_env
 from .validation import check_choice, check_seeds
 
 __all__ = ["MEMORY_MODES", "agent_scores", "memory_coverage", "shared_memory_seed", "train_shared"]
@@ -74,30 +66,6 @@ def shared_memory_seed(seeds: Sequence[int]) -> np.random.Generator:
     True
     """
     return np.random.default_rng(np.random.SeedSequence(check_seeds(seeds)))
-
-
-@dataclass
-class _Agent:
-    """One agent's state during the lockstep loop (everything :func:`train` keeps in locals)."""
-
-    config: DQNConfig
-    rng: np.random.Generator
-    env: object
-    agent: DQNAgent
-    memory: object
-    exploration: object
-    log: EpisodeLog
-    state: np.ndarray
-    steps: int = 0
-    steps_in_episode: int = 0
-    loss_sum: float = 0.0
-    loss_count: int = 0
-    epsilon: float = 1.0
-    seconds: float = 0.0
-    recorded: list = field(default_factory=list)
-
-    def active(self, max_steps: float) -> bool:
-        return not self.log.finished and self.steps < max_steps
 
 
 def train_shared(
@@ -146,31 +114,20 @@ def _train_shared(
     config: DQNConfig, seeds: list[int], shared: bool, progress: bool, record: bool
 ) -> list[TrainResult]:
     n_agents = len(seeds)
-    probe = make_run_env(config)
-    state_dim, n_actions = probe.observation_space.shape[0], int(probe.action_space.n)
-    probe.close()
     shared_memory = None
     if shared:  # n_agents times the room, drawing from a generator of its own
+        probe = make_run_env(config)
+        state_dim = probe.observation_space.shape[0]
+        probe.close()
         pooled = replace(config, memory_size=n_agents * config.memory_size)
         shared_memory = build_memory(pooled, state_dim, shared_memory_seed(seeds))
 
-    agents: list[_Agent] = []
-    for seed in seeds:  # the same order of draws as train(), so private mode reproduces it
-        own = replace(config, seed=seed)
-        rng = as_generator(seed)
-        env = make_run_env(own)
-        agent = DQNAgent(state_dim, n_actions, own, rng)
-        agent_memory = shared_memory if shared else build_memory(own, state_dim, rng)
-        exploration = build_exploration(own)
-        state, _ = env.reset(seed=child_seed(rng))
-        agents.append(
-            _Agent(own, rng, env, agent, agent_memory, exploration, EpisodeLog(own), state)
-        )
-        agents[-1].log.begin_episode(exploration.base_epsilon)
-
+    # each agent is the SeedRun train() would build for its seed (with the shared memory, if any)
     learn_after = config.learning_starts * (n_agents if shared else 1)
-    wants_state = config.memory == "cluster" and config.weighting != "uniform"
-    prioritized = config.memory == "prioritized"
+    agents = [
+        SeedRun(replace(config, seed=seed), shared_memory, learn_after, record_transitions=record)
+        for seed in seeds
+    ]
     max_steps = config.max_steps if config.max_steps is not None else np.inf
     bar = tqdm(
         total=n_agents * config.episodes,
@@ -178,52 +135,28 @@ def _train_shared(
         disable=not progress,
         unit="episode",
     )
-    while any(a.active(max_steps) for a in agents):
+
+    def active(run: SeedRun) -> bool:
+        return not run.finished and run.steps < max_steps
+
+    while any(active(a) for a in agents):
         for a in agents:  # one environment step per agent per round, in seed order
-            if not a.active(max_steps):
+            if not active(a):
                 continue
             started = time.perf_counter()
-            learning = len(a.memory) >= learn_after
-            # 1. act (random until learning starts)
-            if learning:
-                a.epsilon = a.exploration.step(a.steps_in_episode)
-            action = a.agent.act(a.state, a.epsilon)
-            # 2. step this agent's own environment
-            next_state, reward, terminated, truncated, _ = a.env.step(action)
-            if record:
-                a.recorded.append((a.state, action, reward, next_state, terminated))
-            # 3. store, in the agent's own memory or the shared one
-            a.memory.add(a.state, action, reward, next_state, terminated)
-            a.steps += 1
-            a.steps_in_episode += 1
+            # 1. act, 2. step its own environment, 3. store (its own memory or the shared one)
+            a.store(a.act(lambda a=a: a.agent.greedy(a.state)))
             # 4. sample this agent's own batch and learn
-            if learning and a.steps % config.train_every == 0:
-                batch = a.memory.sample(
-                    config.batch_size, state=next_state if wants_state else None
-                )
-                a.loss_sum += a.agent.learn(batch)
-                a.loss_count += 1
-                if prioritized:
-                    a.memory.update_priorities(batch.indices, a.agent.last_td_errors)
-            a.state = next_state
-            # 5. the episode is over: log it and begin the next one
-            if terminated or truncated:
-                a.exploration.end_episode(a.steps_in_episode)
-                a.log.end_episode(a.steps_in_episode, a.epsilon, a.loss_sum, a.loss_count)
-                a.steps_in_episode, a.loss_sum, a.loss_count, a.epsilon = 0, 0.0, 0, 1.0
-                a.state, _ = a.env.reset()
-                if not a.log.finished:
-                    a.log.begin_episode(a.exploration.base_epsilon)
+            if a.learns_now():
+                for _ in range(config.gradient_steps):
+                    batch = a.sample()
+                    a.learned(batch, a.agent.learn(batch), a.agent.last_td_errors)
+            # 5. the next state; at an episode's end, its score is logged
+            a.advance()
             a.seconds += time.perf_counter() - started
         bar.update(sum(a.log.scored for a in agents) - bar.n)
     bar.close()
-
-    results = []
-    for a in agents:
-        a.env.close()
-        transitions = stack_transitions(a.recorded, state_dim) if record else None
-        results.append(a.log.result(a.steps, a.seconds, a.agent, a.memory, transitions))
-    return results
+    return [a.result() for a in agents]
 
 
 def agent_scores(results: Sequence[TrainResult]) -> np.ndarray:
@@ -237,7 +170,7 @@ def agent_scores(results: Sequence[TrainResult]) -> np.ndarray:
     """
     scores = []
     for result in results:
-        scored = result.scores[result.scoring_started :] if result.scoring_started >= 0 else []
+        scored = scored_episodes(result.scores, result.scoring_started)
         scores.append(float(np.mean(scored)) if len(scored) else np.nan)
     return np.array(scores, dtype=np.float64)
 

@@ -1,7 +1,10 @@
 """The training loop of the course: one agent, one environment (the paper's CartPole), one memory.
 
 It reads like the algorithm of lesson 03 — act, step, store, sample, learn — and is the one
-loop every lesson uses; the memory and the exploration schedule are chosen by the config.
+loop every lesson uses; the memory and the exploration schedule are chosen by the config. Each
+step's per-seed parts live in :class:`SeedRun`, which the many-seed loops
+(:func:`dqn_lessons.batched.train_many`, :func:`dqn_lessons.multiagent.train_shared`) run too,
+so every loop follows the same rules in the same order.
 
 Rules (the paper's public code, github.com/kaoulis/clusteredDQN, ``ModEorQuantsAgent.py``):
 
@@ -15,13 +18,15 @@ Rules (the paper's public code, github.com/kaoulis/clusteredDQN, ``ModEorQuantsA
   episodes or ``max_steps`` environment steps, whichever comes first, and an episode cut short
   by ``max_steps`` is not counted; with ``score_below_epsilon`` set, only episodes that begin
   once the base ε is that low count toward ``episodes`` (lesson 08's protocol);
-* the weighted cluster memories are given the agent's current state when sampling;
-  prioritized replay gets the batch's new TD errors as priorities after each gradient step.
+* every memory is given the agent's current state when sampling (only the weighted cluster
+  memories read it) and is told of each gradient step's TD errors (``memory.learned``: only
+  prioritized replay uses them, as the sampled transitions' new priorities).
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -29,16 +34,24 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from .agent import DQNAgent, torch_threads
-from .config import DQNConfig
+from .config import DQNConfig, run_score, scored_episodes
 from .envs import make_env
-from .exploration import EpsilonGreedy, LinearEpsilonGreedy, ModifiedEpsilonGreedy
-from .memory import ClusterMemory, Memory, PrioritizedMemory, QuantileMemory, ReplayMemory
+from .exploration import (
+    SCORING_MARGIN,
+    EpsilonGreedy,
+    LinearEpsilonGreedy,
+    ModifiedEpsilonGreedy,
+)
+from .memory import Batch, ClusterMemory, Memory, PrioritizedMemory, QuantileMemory, ReplayMemory
 from .seeding import as_generator, child_seed
 
 __all__ = [
     "TrainResult",
     "Transitions",
     "EpisodeLog",
+    "SeedRun",
+    "run_score",
+    "scored_episodes",
     "train",
     "build_memory",
     "build_exploration",
@@ -99,6 +112,16 @@ class TrainResult:
     agent: DQNAgent = field(repr=False)
     memory: Memory = field(repr=False)
     transitions: Transitions | None = field(default=None, repr=False)
+
+    @property
+    def scored(self) -> np.ndarray:
+        """The scores of the scored episodes (:func:`scored_episodes`)."""
+        return scored_episodes(self.scores, self.scoring_started)
+
+    @property
+    def score(self) -> float:
+        """The run's score (:func:`run_score`: over ``config.score_last_episodes`` if set)."""
+        return run_score(self.scored, self.config.score_last_episodes)
 
     @property
     def visited_states(self) -> np.ndarray | None:
@@ -165,7 +188,7 @@ def make_run_env(config: DQNConfig):
 def _scoring_margin(config: DQNConfig) -> float:
     """The code rule's margin: scoring begins at ε ≤ ε_min + margin (the protocol's, if set)."""
     if config.score_below_epsilon is None:
-        return 0.01
+        return SCORING_MARGIN
     return max(0.0, config.score_below_epsilon - config.epsilon_min)
 
 
@@ -260,69 +283,161 @@ class EpisodeLog:
         )
 
 
-def _train(config: DQNConfig, progress: bool, record_transitions: bool) -> TrainResult:
-    rng = as_generator(config.seed)
-    env = make_run_env(config)
-    state_dim = env.observation_space.shape[0]
-    agent = DQNAgent(state_dim, int(env.action_space.n), config, rng)
-    memory = build_memory(config, state_dim, rng)
-    exploration = build_exploration(config)
-    wants_state = config.memory == "cluster" and config.weighting != "uniform"
-    prioritized = config.memory == "prioritized"
-    max_steps = config.max_steps if config.max_steps is not None else np.inf
+class SeedRun:
+    """One seed's run: everything it owns, and the parts of a training step that are its own.
 
-    log = EpisodeLog(config)
-    recorded: list[tuple] = []
-    total_steps = 0
+    :func:`train`, :func:`dqn_lessons.batched.train_many` and
+    :func:`dqn_lessons.multiagent.train_shared` all run their seeds through this class, so
+    they build a run in the same order (its generator → environment → agent → memory → ε
+    schedule → first reset) and take each step in the same order:
+
+    1. :meth:`act` — ε-greedy (purely random until learning starts), the ε draw first;
+    2. and 3. :meth:`store` — step the environment and store the transition;
+    4. :meth:`learns_now`, :meth:`sample` and :meth:`learned` — the gradient steps;
+    5. :meth:`advance` — move on, and log the episode when it is over.
+
+    What differs between the loops is injected: who computes the greedy action and the
+    gradient step (this run's own network, or stacked networks), and which memory the run
+    writes into and samples from (its own, or one memory shared by several agents).
+
+    Args:
+        config: the run (its ``seed`` seeds everything the run draws).
+        memory: a memory to use instead of building one (a shared memory); it must not draw
+            from this run's generator.
+        learn_after: transitions the memory must hold before learning starts (default
+            ``config.learning_starts``; a memory shared by n agents: n times that).
+        record_transitions: keep every transition (:attr:`recorded`).
+    """
+
+    def __init__(
+        self,
+        config: DQNConfig,
+        memory=None,
+        learn_after: int | None = None,
+        record_transitions: bool = False,
+    ):
+        self.config = config
+        self.rng = as_generator(config.seed)
+        self.env = make_run_env(config)
+        self.state_dim = self.env.observation_space.shape[0]
+        self.agent = DQNAgent(self.state_dim, int(self.env.action_space.n), config, self.rng)
+        self.memory = build_memory(config, self.state_dim, self.rng) if memory is None else memory
+        self.exploration = build_exploration(config)
+        self.log = EpisodeLog(config)
+        self.learn_after = config.learning_starts if learn_after is None else int(learn_after)
+        self.recorded: list[tuple] | None = [] if record_transitions else None
+        self.state, _ = self.env.reset(seed=child_seed(self.rng))
+        self.steps = 0
+        self.seconds = 0.0
+        self.learning = False
+        self._episode_open = False
+        self._new_episode()
+
+    def _new_episode(self) -> None:
+        self.steps_in_episode, self.episode_return = 0, 0.0
+        self.loss_sum, self.loss_count, self.epsilon = 0.0, 0, 1.0
+        self._episode_open = False  # the episode begins with its first action
+
+    @property
+    def finished(self) -> bool:
+        """The run has its ``config.episodes`` scored episodes."""
+        return self.log.finished
+
+    def act(self, greedy: Callable[[], int]) -> int:
+        """1. The action for :attr:`state`: random until the memory holds ``learn_after``
+        transitions, then ε-greedy with the schedule's ε. ``greedy()`` gives the greedy
+        action; it is called only when the ε draw says exploit."""
+        if not self._episode_open:
+            self.log.begin_episode(self.exploration.base_epsilon)
+            self._episode_open = True
+        self.learning = len(self.memory) >= self.learn_after
+        if self.learning:
+            self.epsilon = self.exploration.step(self.steps_in_episode)
+        return self.agent.choose(self.epsilon, greedy)
+
+    def store(self, action: int) -> None:
+        """2. Step the environment with ``action``; 3. store the transition. Only a real
+        termination stops the bootstrap, never the time limit."""
+        next_state, reward, terminated, truncated, _ = self.env.step(action)
+        if self.recorded is not None:
+            self.recorded.append((self.state, action, reward, next_state, terminated))
+        self.memory.add(self.state, action, reward, next_state, terminated)
+        self.steps += 1
+        self.steps_in_episode += 1
+        self.episode_return += float(reward)
+        self.next_state = next_state
+        self.done = bool(terminated or truncated)
+
+    def learns_now(self) -> bool:
+        """4. Whether this step has gradient steps: learning has started (at :meth:`act`) and
+        the step is a multiple of ``config.train_every``."""
+        return self.learning and self.steps % self.config.train_every == 0
+
+    def sample(self) -> Batch:
+        """A batch from the run's memory (a weighted cluster memory uses the current state)."""
+        return self.memory.sample(self.config.batch_size, state=self.next_state)
+
+    def learned(self, batch: Batch, loss: float, td_errors: np.ndarray) -> None:
+        """Record one gradient step on ``batch``; the memory learns of its new TD errors
+        (prioritized replay's new priorities; a no-op for the other memories)."""
+        self.loss_sum += loss
+        self.loss_count += 1
+        self.memory.learned(batch, td_errors)
+
+    def advance(self) -> bool:
+        """5. Move to the next state; if the episode is over, log it (score, last ε, mean
+        loss), update the ε schedule and reset. Returns whether an episode ended."""
+        self.state = self.next_state
+        if not self.done:
+            return False
+        score = self.steps_in_episode if self.config.scores_by_length else self.episode_return
+        self.exploration.end_episode(score)
+        self.log.end_episode(score, self.epsilon, self.loss_sum, self.loss_count)
+        self.state, _ = self.env.reset()
+        self._new_episode()
+        return True
+
+    def result(self, seconds: float | None = None) -> TrainResult:
+        """The run's :class:`TrainResult` (closes its environment). An episode cut short by a
+        step budget is not in it."""
+        self.env.close()
+        transitions = (
+            stack_transitions(self.recorded, self.state_dim) if self.recorded is not None else None
+        )
+        return self.log.result(
+            self.steps,
+            self.seconds if seconds is None else seconds,
+            self.agent,
+            self.memory,
+            transitions,
+        )
+
+
+def _train(config: DQNConfig, progress: bool, record_transitions: bool) -> TrainResult:
+    run = SeedRun(config, record_transitions=record_transitions)
+    agent = run.agent
+    max_steps = config.max_steps if config.max_steps is not None else np.inf
     start_time = time.perf_counter()
     bar = tqdm(total=config.episodes, desc=config.name, disable=not progress, unit="episode")
-
-    state, _ = env.reset(seed=child_seed(rng))
-    while not log.finished and total_steps < max_steps:
-        log.begin_episode(exploration.base_epsilon)
-        steps_in_episode, episode_return, loss_sum, loss_count, epsilon = 0, 0.0, 0.0, 0, 1.0
-        done = False
-        while not done and total_steps < max_steps:
-            learning = len(memory) >= config.learning_starts
-            # 1. act: ε-greedy (purely random until learning starts)
-            if learning:
-                epsilon = exploration.step(steps_in_episode)
-            action = agent.act(state, epsilon)
-            # 2. step the environment
-            next_state, reward, terminated, truncated, _ = env.step(action)
-            if record_transitions:
-                recorded.append((state, action, reward, next_state, terminated))
-            # 3. store: only a real termination stops the bootstrap, never the time limit
-            memory.add(state, action, reward, next_state, terminated)
-            total_steps += 1
-            steps_in_episode += 1
-            episode_return += float(reward)
-            # 4. sample and learn (the paper: one gradient step at every step)
-            if learning and total_steps % config.train_every == 0:
-                for _ in range(config.gradient_steps):
-                    batch = memory.sample(
-                        config.batch_size, state=next_state if wants_state else None
-                    )
-                    loss_sum += agent.learn(batch)
-                    loss_count += 1
-                    if prioritized:  # the new TD errors become the sampled transitions' priorities
-                        memory.update_priorities(batch.indices, agent.last_td_errors)
-            state = next_state
-            done = terminated or truncated
-        if not done:
-            break  # cut short by max_steps: not a real episode, not counted
-        # 5. the episode is over
-        score = steps_in_episode if config.scores_by_length else episode_return
-        exploration.end_episode(score)
-        log.end_episode(score, epsilon, loss_sum, loss_count)
-        state, _ = env.reset()
-        bar.update(log.scored - bar.n)  # the bar counts scored episodes
-        if progress and len(log.scores) % 10 == 0:
-            bar.set_postfix(avg100=f"{np.mean(log.scores[-100:]):.0f}", eps=f"{epsilon:.3f}")
+    while not run.finished and run.steps < max_steps:
+        # 1. act, 2. step the environment, 3. store the transition
+        run.store(run.act(lambda: agent.greedy(run.state)))
+        # 4. sample and learn (the paper: one gradient step at every step)
+        if run.learns_now():
+            for _ in range(config.gradient_steps):
+                batch = run.sample()
+                run.learned(batch, agent.learn(batch), agent.last_td_errors)
+        # 5. the next state; at an episode's end, its score is logged
+        if run.advance():
+            bar.update(run.log.scored - bar.n)  # the bar counts scored episodes
+            if progress and len(run.log.scores) % 10 == 0:
+                bar.set_postfix(
+                    avg100=f"{np.mean(run.log.scores[-100:]):.0f}",
+                    eps=f"{run.log.epsilons[-1]:.3f}",
+                )
     bar.close()
-    env.close()
-    transitions = stack_transitions(recorded, state_dim) if record_transitions else None
-    return log.result(total_steps, time.perf_counter() - start_time, agent, memory, transitions)
+    # stopped by max_steps: the running episode is not counted
+    return run.result(time.perf_counter() - start_time)
 
 
 def stack_transitions(recorded: list[tuple], state_dim: int) -> Transitions:

@@ -48,7 +48,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from dqn_lessons.config import PAPER_CONFIGS, DQNConfig
+from dqn_lessons.config import PAPER_CONFIGS, DQNConfig, scored_episodes
 from dqn_lessons.experiments import median_run  # re-exported: it picks a run, it draws nothing
 from dqn_lessons.memory import WEIGHTINGS
 from dqn_lessons.plots.paper import (
@@ -408,8 +408,8 @@ def live_score(result) -> tuple[float, str]:
     scores = np.asarray(result.scores)
     if scores.size == 0:
         raise ValueError("result completed no episode: give the live run more steps")
-    if result.scoring_started >= 0 and scores.size > result.scoring_started:
-        scored = scores[result.scoring_started :]
+    scored = scored_episodes(scores, result.scoring_started)
+    if scored.size:
         return float(scored.mean()), f"mean of {scored.size} scored episodes"
     return float(scores.mean()), f"mean of all {scores.size} episodes (none was scored)"
 
