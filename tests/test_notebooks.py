@@ -95,6 +95,28 @@ def test_every_try_this_item_has_an_answer(path):
     )
 
 
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_the_title_follows_the_lesson_pattern(path):
+    first = source(load(path)["cells"][0]).splitlines()[0]
+    assert re.fullmatch(rf"# Lesson {path.name[:2]} — \S.*", first), (
+        f"{path.name}: the first line is {first!r}; want '# Lesson {path.name[:2]} — title'"
+    )
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_try_this_answers_sit_inside_their_list_items(path):
+    # an answer at column 0 after a numbered item ends the list: the site and JupyterLab then
+    # show the toggle outside the item, and the next item restarts the numbering
+    text = "\n".join(source(c) for c in load(path)["cells"] if c["cell_type"] == "markdown")
+    section = re.split(r"^#+ .*Try this.*$", text, flags=re.M | re.I)[-1]
+    outside = [
+        line for line in section.splitlines() if line.startswith(("<details>", "</details>"))
+    ]
+    assert not outside, (
+        f"{path.name}: 'Try this' answers at column 0 (indent them under their item): {outside}"
+    )
+
+
 EXERCISE_HEADING = re.compile(r"^#+\s+Exercise\b.*$", re.M)
 EXERCISE_DECORATOR = re.compile(r'^@exercise\(\s*"([^"]*)"', re.M)
 

@@ -132,7 +132,6 @@ CONSTANTS = {
     "2000": "memory size (Table 1)",
     "4000": "the paper's time limit (§III-A)",
     "100,000": "MAX_STEPS of the config cell: the shipped runs are cut to this lesson's budget",
-    "03": "the lesson's number in its title",
     "03.1": "exercise number",
     "03.4": "exercise number",
 }
