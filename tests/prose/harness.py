@@ -207,6 +207,19 @@ class Sources:
             self._results[folder] = load_results(self.root / "results" / folder)
         return self._results[folder]
 
+    def first_seeds(self, folder: str, below: int = 10):
+        """``results(folder)`` with seeds ``0 .. below − 1`` of each config only: the seeds
+        lessons 03–07 quote ("seeds 0–9 of lesson 08's shipped results"), which the seeds a
+        later grid adds do not change."""
+        from dqn_lessons.experiments import Results
+
+        return Results(
+            {
+                name: [run for run in runs if run.seed < below]
+                for name, runs in self.results(folder).items()
+            }
+        )
+
 
 # ----------------------------------------------------------------------------------------------
 # The markdown: spans and unmarked numbers

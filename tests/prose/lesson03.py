@@ -29,7 +29,7 @@ def _collapse(s: Sources, config: str, seed: int) -> dict:
 def _measure(s: Sources, config: str, seed: int) -> dict:
     from dqn_lessons.plots.training import running_mean
 
-    (run,) = [r for r in s.results("paper")[config] if r.seed == seed]
+    (run,) = [r for r in s.first_seeds("paper")[config] if r.seed == seed]
     scores = np.asarray(run.scores)
     scores = scores[np.cumsum(scores) <= MAX_STEPS]
     average = running_mean(scores, WINDOW)
@@ -50,7 +50,7 @@ def _falls(s: Sources, config: str, seeds=range(5)) -> str:
 
 
 def _shipped_cl1(s: Sources) -> list[dict]:
-    seeds = [r.seed for r in s.results("paper")["cl1"]]
+    seeds = [r.seed for r in s.first_seeds("paper")["cl1"]]
     assert seeds == list(range(10)), seeds
     return [_collapse(s, "cl1", seed) for seed in seeds]
 

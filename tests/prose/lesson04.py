@@ -71,7 +71,7 @@ def _passes(window: int | None) -> str:
 
 
 def _scores(s: Sources, config: str) -> np.ndarray:
-    return np.array([run.score for run in s.results("paper")[config]])
+    return np.array([run.score for run in s.first_seeds("paper")[config]])
 
 
 def _p_better(s: Sources) -> str:
@@ -81,9 +81,11 @@ def _p_better(s: Sources) -> str:
 
 
 def _seeds(s: Sources) -> str:
-    counts = {len(_scores(s, "modE")), len(_scores(s, "cl1"))}
-    assert len(counts) == 1, counts
-    return f"{counts.pop()}"
+    seeds = {tuple(run.seed for run in s.first_seeds("paper")[name]) for name in ("modE", "cl1")}
+    assert len(seeds) == 1, seeds  # both configs have the same seeds
+    (shared,) = seeds
+    assert shared == tuple(range(len(shared))), shared
+    return f"{shared[0]}–{shared[-1]}"
 
 
 QUOTES = {

@@ -47,7 +47,7 @@ def bins_above_q99(s: Sources) -> int:
 
 def paper_scores(s: Sources, name: str) -> np.ndarray:
     """The shipped run scores (results/paper) of one configuration over its seeds."""
-    return np.array([run.score for run in s.results("paper")[name]])
+    return np.array([run.score for run in s.first_seeds("paper")[name]])
 
 
 SCAN = np.arange(1, 161) * 0.005  # tie fractions 0.005 … 0.8
@@ -157,7 +157,8 @@ QUOTES = {
 }
 
 CONSTANTS = {
-    "0": "definitions, not results: rank 0 = the smallest, a count of 0, width 0, u = 0, seeds 0–4",
+    "0": "definitions, not results: rank 0 = the smallest, a count of 0, width 0, u = 0, seeds 0–4 "
+    "and seeds 0–9 (the ten seeds of lesson 08 the lesson quotes: Sources.first_seeds)",
     "1": "definitions, not results: n_bins >= 1, u just below 1, a count never below 1 (rank bins "
     "by construction), the top 1 % (above the 99 % quantile)",
     "2": "the n = 10, B_f = 4 example (ranks 0–2, 2–4; rank 2) and 2 of 16 draws in the outer "
@@ -165,7 +166,7 @@ CONSTANTS = {
     "4": "d = 4 CartPole features (the batch is bins × 4); the n = 10 example's ranks 2–4; seeds 0–4",
     "5": "the n = 10, B_f = 4 example: ranks 5–7",
     "7": "the n = 10, B_f = 4 example (ranks 5–7, 7–9); the paper's code's seed 7 (a fact of its code)",
-    "9": "the n = 10, B_f = 4 example: ranks 7–9",
+    "9": "the n = 10, B_f = 4 example: ranks 7–9; seeds 0–9 of lesson 08 (Sources.first_seeds)",
     "0.2": "the n = 10, B_f = 4 example: rank 2's chance from each bin (0.5 / 2.5), arithmetic",
     "12": "the paper's Fig. 9 difference, 265 - 253 (facts of the paper)",
     "12.5": "2/16, arithmetic (the share of the outer sixteenths, and a centred run of ties)",
@@ -182,5 +183,4 @@ CONSTANTS = {
     "0.05": "the tie fraction Try this 3 asks to set",
     "0.005": "the step of the scan Try this 3 describes",
     "0.8": "the end of that scan (and the cell's tie_fraction)",
-    "10": "the n = 10, B_f = 4 example; lesson 08's 10 seeds (results/paper holds 10 per config)",
 }

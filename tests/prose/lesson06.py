@@ -47,7 +47,7 @@ def angle_variance_share(s: Sources) -> str:
 def cl1_window(s: Sources, steps: int = 30_000, episodes: int = 20) -> np.ndarray:
     """Per shipped cl1 seed: the mean of the last 20 episodes completed within 30000 steps."""
     means = []
-    for run in s.results("paper")["cl1"]:
+    for run in s.first_seeds("paper")["cl1"]:
         done = np.searchsorted(np.cumsum(run.scores), steps, side="right")
         means.append(run.scores[done - episodes : done].mean())
     return np.array(means)
@@ -80,21 +80,25 @@ QUOTES = {
     ),
     "06.cl1_low": lambda s: f"{cl1_window(s).min():.0f}",
     "06.cl1_high": lambda s: f"{cl1_window(s).max():.0f}",
-    "06.cl1_low_seed": lambda s: str(s.results("paper")["cl1"][int(cl1_window(s).argmin())].seed),
-    "06.cl1_high_seed": lambda s: str(s.results("paper")["cl1"][int(cl1_window(s).argmax())].seed),
+    "06.cl1_low_seed": lambda s: str(
+        s.first_seeds("paper")["cl1"][int(cl1_window(s).argmin())].seed
+    ),
+    "06.cl1_high_seed": lambda s: str(
+        s.first_seeds("paper")["cl1"][int(cl1_window(s).argmax())].seed
+    ),
     "06.cl1_second_low": lambda s: f"{np.sort(cl1_window(s))[1]:.0f}",
     "06.cl1_second_high": lambda s: f"{np.sort(cl1_window(s))[-2]:.0f}",
 }
 
 CONSTANTS = {
-    "0": "definitions and the toy stream: action 0 or 1, done 0.0, cluster 0 (printed by the toy "
+    "0": "definitions and the toy stream (and seeds 0–9): action 0 or 1, done 0.0, cluster 0 (printed by the toy "
     "cell: fixed inputs, the same in every run)",
     "1": "definitions and the toy stream: action 1, cluster 1, a unit difference, k = 1, 1-D",
     "2": "the toy stream's transition 2 and step 2 (fixed inputs, printed by the toy cell)",
     "4": "k = 4: N_CLUSTERS of the config cell and the paper's 4 clusters (§III-E); the toy's step 4",
     "5": "the toy stream's step 5 (fixed inputs, printed by the toy cell)",
     "8": "the paper's 8 clusters (Table 1)",
-    "10": "lesson 08's shipped results hold 10 seeds per configuration",
+    "9": "seeds 0–9: the ten seeds of lesson 08 the lesson quotes (Sources.first_seeds)",
     "16": "64 / 4 per cluster: the paper's example (§III-E)",
     "20": "the window of 20 episodes the comparison cell and the answer use",
     "64": "the batch size (BATCH_SIZE, the paper's Table 1)",

@@ -58,7 +58,7 @@ def view_seconds(s: Sources) -> list[float]:
 def window_means(s: Sources, name: str, steps: int = 20_000, episodes: int = 20) -> np.ndarray:
     """Per shipped seed of ``name``: the mean of its last 20 episodes completed within 20000 steps."""
     means = []
-    for run in s.results("paper")[name]:
+    for run in s.first_seeds("paper")[name]:
         done = np.searchsorted(np.cumsum(run.scores), steps, side="right")
         means.append(run.scores[done - episodes : done].mean())
     return np.array(means)
@@ -66,7 +66,7 @@ def window_means(s: Sources, name: str, steps: int = 20_000, episodes: int = 20)
 
 def orders(s: Sources) -> list[tuple[str, ...]]:
     """Per shipped seed: the five configurations of section 6, best first."""
-    results = s.results("paper")
+    results = s.first_seeds("paper")
     seeds = [run.seed for run in results["cl1"]]
     for name in COMPARED:
         assert [run.seed for run in results[name]] == seeds, f"{name}: seeds differ from cl1's"
@@ -111,8 +111,8 @@ QUOTES = {
     # section 6 and Try this 4: lesson 08's shipped results
     "07.cl1_low": lambda s: f"{window_means(s, 'cl1').min():.0f}",
     "07.cl1_high": lambda s: f"{window_means(s, 'cl1').max():.0f}",
-    "07.cl1_score_low": lambda s: f"{min(run.score for run in s.results('paper')['cl1']):.0f}",
-    "07.cl1_score_high": lambda s: f"{max(run.score for run in s.results('paper')['cl1']):.0f}",
+    "07.cl1_score_low": lambda s: f"{min(run.score for run in s.first_seeds('paper')['cl1']):.0f}",
+    "07.cl1_score_high": lambda s: f"{max(run.score for run in s.first_seeds('paper')['cl1']):.0f}",
     "07.orders": lambda s: str(len(set(orders(s)))),
     "07.top": lambda s: places(s, 0),
     "07.last": lambda s: places(s, -1),
@@ -134,8 +134,9 @@ CONSTANTS = {
     "6": "k = 6 (a check case)",
     "8": "k = 8: N_CLUSTERS of the config cell (the paper's rec8, norm8); 64 / 8 per uniform cluster",
     "16": "k = 16: MAX_CLUSTERS of the config cell",
-    "10": "lesson 08's shipped results hold 10 seeds per configuration; 10 of 64 is the bound "
-    "floor(64/7) + 1, arithmetic",
+    "10": "10 different orders in 10 seeds (seeds 0–9, Sources.first_seeds); 10 of 64 is the "
+    "bound floor(64/7) + 1, arithmetic",
+    "9": "seeds 0–9: the ten seeds of lesson 08 the lesson quotes (Sources.first_seeds)",
     "20": "the window of 20 episodes the comparison cell and the answers use",
     "64": "the batch size (BATCH_SIZE, the paper's Table 1)",
     "0.5": "the by-hand distance 0.5 (a setting of its cell)",

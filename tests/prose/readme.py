@@ -302,6 +302,9 @@ QUOTES = {
     "readme.mountaincar_position_span": lambda: mountaincar_span(0, 1),
     "readme.mountaincar_velocity_span": lambda: mountaincar_span(1, 2),
     "readme.norm8_detectable": norm8_detectable,
+    "readme.norm8_cl1_seeds": lambda: (
+        f"{len(results('paper')['norm8'])} and {len(results('paper')['cl1'])}"
+    ),
     "readme.grid_status": grid_status,
     "readme.acrobot_range": acrobot_range,
     "readme.mountaincar_flag": mountaincar_flag,
