@@ -294,6 +294,7 @@ def _reproduce(args, command: str) -> int:
             seeds_per_task=args.seeds_per_task,
             command=command,
             force=args.force,
+            on_group=lambda line: print(line, flush=True),
         )
     finally:
         executor.shutdown(cancel_futures=True)

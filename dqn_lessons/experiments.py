@@ -35,7 +35,7 @@ import subprocess
 import tempfile
 import time
 import warnings
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -87,6 +87,7 @@ __all__ = [
     "quick_config",
     "resolve_configs",
     "run_grid",
+    "group_rate",
     "present_runs",
     "verify_runs",
     "Verification",
@@ -562,6 +563,7 @@ def run_grid(
     seeds_per_task: int = 10,
     command: str | None = None,
     force: bool = False,
+    on_group: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """Run every (config, seed) pair under the protocol; skip pairs already on disk.
 
@@ -582,6 +584,9 @@ def run_grid(
         command: recorded in each file (the CLI passes its own command line).
         force: rerun pairs whose files exist too (each file is replaced atomically when its
             group finishes, so an interrupted forced run leaves old or new files, never half).
+        on_group: called with one line per finished group (:func:`group_rate`): its seeds,
+            seed-steps, wall time and time per seed-step, the rate to set beside
+            ``benchmarks/bench_train_many.py``'s (the CLI prints it).
 
     Returns:
         The paths of all requested runs' files (existing and new), in (config, seed) order.
@@ -615,14 +620,36 @@ def run_grid(
     try:
         futures = [executor.submit(_run_group, cfg, group, meta) for cfg, group in tasks]
         for future in concurrent.futures.as_completed(futures):
-            for record in future.result():
+            records = future.result()
+            for record in records:
                 write_atomically(run_path(out_dir, record["name"], record["seed"]), record)
                 bar.update(1)
+            if on_group is not None and records:
+                on_group(group_rate(records))
     finally:
         if own_executor:
             executor.shutdown(cancel_futures=True)
         bar.close()
     return [run_path(out_dir, c.name, s) for c in configs for s in seeds]
+
+
+def group_rate(records: Sequence[Mapping]) -> str:
+    """One line on a finished group of seeds (result records of one config): its seeds, its
+    seed-steps, its wall time (the slowest seed's ``seconds``: the group ran until its last
+    seed finished) and the wall time per seed-step.
+
+    >>> group_rate([{"name": "cl1", "seed": 3, "steps": 250_000, "seconds": 100.0},
+    ...             {"name": "cl1", "seed": 4, "steps": 150_000, "seconds": 60.0}])
+    'cl1 seeds 3, 4: 0.40 M seed-steps in 100 s, 0.250 ms per seed-step'
+    """
+    steps = sum(int(r["steps"]) for r in records)
+    seconds = max(float(r["seconds"]) for r in records)
+    seeds = ", ".join(str(r["seed"]) for r in records)
+    rate = 1000 * seconds / steps if steps else float("nan")
+    return (
+        f"{records[0]['name']} seeds {seeds}: {steps / 1e6:.2f} M seed-steps in {seconds:.0f} s, "
+        f"{rate:.3f} ms per seed-step"
+    )
 
 
 def present_runs(configs, seeds: Iterable[int], out_dir: str | os.PathLike) -> int:

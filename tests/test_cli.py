@@ -124,6 +124,10 @@ def test_train_command_equals_the_grids_run(grid, tmp_path):
 def test_reproduce_says_what_is_present_and_force_reruns(grid, grid_copy, capsys):
     out = grid_copy
     assert "0 of 4 runs present" in grid[1]  # what the first reproduce into it printed
+    # one line per finished group (seeds 0 and 1 of each config trained together), with its rate
+    groups = [line for line in grid[1].splitlines() if "ms per seed-step" in line]
+    assert sorted(line.split(" seeds ")[0] for line in groups) == ["cl1", "norm4"], grid[1]
+    assert all(" seeds 0, 1: " in line and "M seed-steps in" in line for line in groups)
     before = (out / "cl1" / "seed-0001.json").read_text()
     assert quick_grid(out) == 0
     printed = capsys.readouterr().out
