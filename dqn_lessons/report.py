@@ -123,9 +123,34 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
     return "\n".join(lines)
 
 
+PLANNED_RUNS = {
+    "cl1": 32,
+    "norm4": 32,
+    "norm8": 32,
+    "rec8": 32,
+    "cl1_3x64": 32,
+    "norm8_3x64": 32,
+    "quant_width": 10,
+}
+"""The runs the analysis plan commits to (results/paper/ANALYSIS_PLAN.md, "The runs"; the rows
+it makes "if time allows" are not counted): until all are present, the verdicts are interim."""
+
+
+def plan_status(results: Results) -> tuple[int, int]:
+    """``(present, planned)``: how many of :data:`PLANNED_RUNS` are in ``results``.
+
+    >>> plan_status(Results({"cl1": [None] * 40, "norm4": [None] * 10}))
+    (42, 202)
+    """
+    present = sum(min(len(results.get(name, [])), n) for name, n in PLANNED_RUNS.items())
+    return present, sum(PLANNED_RUNS.values())
+
+
 def verdict_lines(results: Results) -> list[str]:
     """The report's verdicts: every planned CartPole family (:data:`PAPER_FAMILIES`) by the one
-    rule over all seeds, then Table 1's family on the fresh seeds alone (the plan's check)."""
+    rule over all seeds, then Table 1's family on the fresh seeds alone (the plan's check).
+    While the plan's runs are incomplete (:func:`plan_status`) a line says the verdicts are
+    interim: they read the runs present, and the plan decides on all of them."""
     seed_scores = seed_scores_of(results)
     lines = [
         "## Verdicts",
@@ -136,6 +161,15 @@ def verdict_lines(results: Results) -> list[str]:
         "percentile) is below the margin of 20 steps.",
         "",
     ]
+    present, planned = plan_status(results)
+    if present < planned:
+        lines += [
+            f"**Interim** — {present} of the plan's {planned} runs are present: these verdicts "
+            "read the runs present, not the plan's, which are decided once every planned run "
+            "has landed (the plan fixes the seed counts in advance and stops for nothing "
+            "earlier). Read before then, a verdict is not a finding.",
+            "",
+        ]
     decided = planned_verdicts(seed_scores, families=PAPER_FAMILIES)
     for family, verdicts in decided.families.items():
         lines += [f"**{family}** — {family_summary(verdicts)}", ""]

@@ -71,8 +71,8 @@ def _sentence(s: Sources) -> str:
         text = verdict.sentence()
         for part in ("BCa [", "percentile [", "permutation p = ", "Holm over 6: p = ", "detect ±"):
             assert part in text, (part, text)
-        if not verdict.intervals_agree:
-            assert "an interval alone would" in text, text
+        if not verdict.intervals_agree:  # the flag either way the test and an interval part
+            assert "an interval alone would" in text or "an interval includes 0" in text, text
     return "the difference these seeds could detect"
 
 
