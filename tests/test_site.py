@@ -6,7 +6,8 @@ executed copies, and the built site read in headless Chromium as a reader sees i
 page at 1280 px and at 390 px (a phone). What it holds, beside "each lesson is there with its
 title, every image loaded, every formula typeset, no error output, no failed request":
 
-* no raw pipe table, no stray ``$`` and no unrendered TeX in the text a reader sees;
+* no raw pipe table, no stray ``$`` and no unrendered TeX in the text a reader sees, and no
+  raw reStructuredText (a docstring's ``:func:`` roles) in a cell's output;
 * no formula wider than its box unless the box scrolls, and no page wider than a phone;
 * the sidebar (the lesson list) and "On this page" open from their toggles at 390 px;
 * no exercise's solution visible before its "Solution" toggle is opened (and there after);
@@ -444,6 +445,10 @@ MATHJAX_DONE = (  # MathJax (on a page that loads it) has typeset everything it 
 )
 RAW_TABLE = re.compile(r"^\s*\|?\s*:?-{3,}:?\s*\|\s*:?-{3,}|\|[^|\n]+\|[^|\n]+\|", re.MULTILINE)
 RAW_TEX = re.compile(r"\$|\\[A-Za-z]{2,}|\\[()\[\]]")
+# reStructuredText a cell printed as it is (a docstring's roles and double backticks)
+RAW_REST = re.compile(r":(?:func|class|meth|data|attr|mod|obj):`|``[^`\s]")
+OUTPUT_TEXT = """() => Array.from(document.querySelectorAll("div.cell_output"))
+  .map(output => output.innerText)"""
 
 
 def site_lessons() -> list[str]:
@@ -566,6 +571,10 @@ def check_text(page, where: str) -> list[str]:
         elif match := RAW_TEX.search(text):
             around = text[max(0, match.start() - 50) : match.end() + 50].strip()
             problems.append(f"{where}: unrendered TeX ({match.group()!r}): {around!r}")
+    for text in page.evaluate(OUTPUT_TEXT):
+        if match := RAW_REST.search(text):
+            around = text[max(0, match.start() - 50) : match.end() + 50].strip()
+            problems.append(f"{where}: raw reStructuredText in an output: {around!r}")
     return problems
 
 
