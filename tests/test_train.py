@@ -262,3 +262,28 @@ def test_build_memory_gives_a_memory_of_every_kind(memory):
     built = build_memory(config, 4, np.random.default_rng(0))
     assert isinstance(built, Memory)
     assert built.capacity == config.memory_size and len(built) == 0
+
+
+def test_a_seed_run_asks_for_the_greedy_action_only_when_its_draw_exploits():
+    from dqn_lessons.train import SeedRun
+
+    config = replace(PAPER_CONFIGS["cl1"], learning_starts=64, episodes=3, max_steps=400)
+    run = SeedRun(config)
+    asked = []
+    while len(run.memory) < config.learning_starts:  # ε = 1 before learning: never greedy
+        run.store(run.act(lambda: asked.append(run.steps) or 0))
+        assert not run.learns_now() and run.epsilon == 1.0
+        run.advance()
+    assert asked == []
+    epsilons = []
+    for _ in range(200):  # learning: ε from the schedule, greedy asked when the draw exploits
+        before = len(asked)
+        action = run.act(lambda: asked.append(run.steps) or 1)
+        assert run.learning and run.epsilon <= 1.0
+        epsilons.append(run.epsilon)
+        if len(asked) > before:
+            assert action == 1  # the greedy action is the one taken
+        run.store(action)
+        assert run.learns_now()  # one gradient step per step from now on (train_every = 1)
+        run.advance()
+    assert asked and min(epsilons) < 1.0  # (an episode's end resets run.epsilon to 1)
