@@ -169,10 +169,11 @@ GOALS = re.compile(
 
 
 def lesson_words(cells) -> int:
-    """Whitespace-separated words of the markdown cells outside ``<details>`` blocks (the
-    collapsed answers), HTML tags (quote spans, ``<summary>``) not counted."""
+    """Words (runs of word characters, as the project's check counts them: ``0.001`` is two,
+    a quote span's tag counts) of the markdown cells outside ``<details>`` blocks (the
+    collapsed answers and asides)."""
     text = "\n\n".join(source(c) for c in cells if c["cell_type"] == "markdown")
-    return len(TAG.sub(" ", DETAILS.sub(" ", text)).split())
+    return len(re.findall(r"\w+", DETAILS.sub(" ", text)))
 
 
 def learning_goals(cells) -> list[str]:
@@ -192,7 +193,7 @@ def test_the_length_measures_count_what_they_say():
         {"cell_type": "markdown", "source": "**Learning goals.** You can\n\n1. one;\n2. two,\n   on"
          " two lines;\n\nThen prose.\n\n1. not a goal"},
     ]  # fmt: skip
-    assert lesson_words(cells) == 4 + 17
+    assert lesson_words(cells) == 9 + 17  # the span tag counts: span, data, quote, x, span
     assert learning_goals(cells) == ["one;", "two,"]
 
 
