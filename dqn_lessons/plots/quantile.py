@@ -1,19 +1,9 @@
 """Figures of lesson 05: per-feature bins and batch coverage (the bins and the coverage are
 computed in :mod:`dqn_lessons.binning`, beside the memories, and re-exported here).
 
-Three ways to cut one feature of a replay memory into ``B`` bins (the paper's "quantiles
-sampling", §III-D, draws one transition from each):
-
-* :func:`equal_width_bins` -- ``B`` intervals of equal width between the minimum and the
-  maximum, like ``pandas.cut`` (which the paper's public code used). A few extreme values
-  stretch the range, so on a low-diversity memory most intervals hold nothing.
-* :func:`qcut_bins` -- edges at the quantiles ``0, 1/B, ..., 1``, like ``pandas.qcut``. On
-  data with many equal values (ties) several quantiles coincide, the edges are not unique,
-  and ``qcut`` raises (or, asked to, drops bins). Implemented here in numpy: pandas is not a
-  dependency of this package.
-* :func:`rank_bin_counts` -- equal-*count* bins over the ranks (the sorted positions) of the
-  stored values, as :class:`~dqn_lessons.memory.QuantileMemory` ``(binning="rank")`` uses.
-  With ``n >= B`` values every bin holds ``n // B`` or ``n // B + 1`` of them, ties or not.
+The three ways to cut one feature into ``B`` bins (:func:`equal_width_bins`, :func:`qcut_bins`,
+:func:`rank_bin_counts`) and why only the last never fails are described in
+:mod:`dqn_lessons.binning`; the examples below show the difference.
 
 :func:`batch_coverage` measures how much of a memory's distribution a batch reaches, and
 :func:`quantile_bins_view` is the lesson's widget callback.
