@@ -58,6 +58,27 @@ def _positive(text: str) -> int:
     return value
 
 
+def _seed_list(text: str) -> list[int]:
+    """``"10,11"`` or ``"10-13"`` (or a mix, ``"0,10-12"``) → the seeds, each an int >= 0."""
+    seeds: list[int] = []
+    for part in (p for p in text.replace(",", " ").split() if p):
+        first, dash, last = part.partition("-")
+        if not dash:
+            seeds.append(_non_negative(part))
+            continue
+        low, high = _non_negative(first), _non_negative(last)
+        if high < low:
+            raise argparse.ArgumentTypeError(
+                f"expected a range low-high with low <= high, got {part!r}"
+            )
+        seeds.extend(range(low, high + 1))
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(
+            f"expected distinct seeds such as 10,11 or 10-13, got {text!r}"
+        )
+    return seeds
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m dqn_lessons",
@@ -137,6 +158,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive,
         default=None,
         help="check the first N seeds of each config (default: all)",
+    )
+    ver.add_argument(
+        "--seeds",
+        type=_seed_list,
+        default=None,
+        help="check these seeds of each config, e.g. 10,11 or 10-13 (default: all)",
     )
     ver.add_argument(
         "--workers",
@@ -313,7 +340,11 @@ def _verify(args) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             checked = verify_runs(
-                args.results, configs=args.configs, sample=args.sample, executor=executor
+                args.results,
+                configs=args.configs,
+                sample=args.sample,
+                executor=executor,
+                seeds=args.seeds,
             )
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)

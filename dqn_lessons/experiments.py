@@ -780,6 +780,7 @@ def verify_runs(
     sample: int | None = None,
     executor: concurrent.futures.Executor | None = None,
     progress: bool = False,
+    seeds: Iterable[int] | None = None,
 ) -> list[Verification]:
     """Re-run stored runs from the config saved in their files; compare the scores exactly.
 
@@ -789,14 +790,18 @@ def verify_runs(
         sample: check only the first ``sample`` seeds of each config (default: all).
         executor: runs one task per config (default: in this process, one after another).
         progress: a ``tqdm.auto`` bar over configs.
+        seeds: check only these seeds of each config (default: all); every config checked
+            must hold each of them. With ``sample``, the first ``sample`` of these.
 
     Returns:
         One :class:`Verification` per checked run, in (config, seed) order.
 
     Raises:
-        ValueError: for a missing folder, an unknown config name or a bad ``sample``.
+        ValueError: for a missing folder, an unknown config name, a bad ``sample``, or a seed
+            of ``seeds`` that a checked config has no run of.
     """
     results = load_results(path)
+    wanted = None if seeds is None else set(check_seeds(seeds))
     if configs is not None:
         configs = list(configs)
         unknown = [c for c in configs if c not in results]
@@ -811,7 +816,15 @@ def verify_runs(
         check_int("sample", sample, 1)
     groups = []
     for name in configs:
-        runs = results[name][:sample] if sample else results[name]
+        runs = results[name]
+        if wanted is not None:
+            missing = sorted(wanted - {r.seed for r in runs})
+            if missing:
+                raise ValueError(
+                    f"seeds: {name} has no run of seed {', '.join(map(str, missing))} in {path}"
+                )
+            runs = [r for r in runs if r.seed in wanted]
+        runs = runs[:sample] if sample else runs
         base = runs[0].config
         stray = [r.seed for r in runs if replace(r.config, seed=base.seed) != base]
         if stray:  # runs of one name with different configs: re-run them one by one

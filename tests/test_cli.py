@@ -223,6 +223,12 @@ def test_verify_matches_and_catches_a_changed_file(grid_copy, capsys, monkeypatc
     assert main(["verify", str(tmp_path), "--configs", "cl1"]) == 1
     printed = capsys.readouterr().out
     assert "MISMATCH" in printed and "episode 3" in printed and "1 of 2 runs match" in printed
+    # --seeds picks runs by seed: the untouched seed alone matches, the tampered one alone not
+    assert main(["verify", str(tmp_path), "--configs", "cl1", "--seeds", "0"]) == 0
+    assert "1 of 1 runs match exactly" in capsys.readouterr().out
+    assert main(["verify", str(tmp_path), "--configs", "cl1", "--seeds", "1"]) == 1
+    printed = capsys.readouterr().out
+    assert "seed 1 " in printed and "seed 0 " not in printed and "0 of 1 runs match" in printed
     # made here, re-run here: the mismatch is the code's, not the machine's
     assert "same kind of machine" in printed
     # a file made on another processor: verify names both machines
@@ -253,6 +259,12 @@ def test_verify_bad_input(grid, tmp_path, capsys):
     assert "not a directory" in capsys.readouterr().err
     assert main(["verify", str(grid[0]), "--configs", "rec8"]) == 2
     assert "no runs of rec8" in capsys.readouterr().err
+    assert main(["verify", str(grid[0]), "--seeds", "0,7"]) == 2
+    assert "has no run of seed 7" in capsys.readouterr().err
+    for bad in ("3-1", "0,0", "x", ""):
+        with pytest.raises(SystemExit):
+            main(["verify", str(grid[0]), "--seeds", bad])
+        assert "--seeds" in capsys.readouterr().err
 
 
 def test_the_beyond_suite_runs_reports_and_verifies(tmp_path, capsys, monkeypatch):
