@@ -123,7 +123,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--seeds-per-task",
         type=_positive,
         default=10,
-        help="seeds trained together by train_many (default 10)",
+        help="seeds trained in one task by train_many; their files are written when the "
+        "task ends (default 10)",
+    )
+    rep.add_argument(
+        "--slots",
+        type=_positive,
+        default=None,
+        help="at most N of a task's seeds train at once; when one finishes, the task's next "
+        "seed takes its slot, so a group does not run its last seeds nearly alone (default: "
+        "all of the task's seeds at once). A seed's numbers do not depend on it.",
     )
     rep.add_argument("--quick", action="store_true", help="tiny budgets (a smoke run)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -319,6 +328,7 @@ def _reproduce(args, command: str) -> int:
             progress=not args.no_progress,
             quick=args.quick,
             seeds_per_task=args.seeds_per_task,
+            slots=args.slots,
             command=command,
             force=args.force,
             on_group=lambda line: print(line, flush=True),

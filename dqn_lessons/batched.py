@@ -53,8 +53,9 @@ from .config import DQNConfig
 from .memory import Batch
 from .seeding import check_seeds
 from .train import SeedRun, TrainResult
+from .validation import check_int
 
-__all__ = ["BatchedQNetwork", "SliceAdam", "train_many"]
+__all__ = ["BatchedQNetwork", "FusedSliceAdam", "SliceAdam", "train_many"]
 
 
 BIAS_PAD = 16
@@ -139,6 +140,18 @@ class BatchedQNetwork(nn.Module):
                 x = torch.relu(x)
         return x
 
+    @torch.no_grad()
+    def replace(self, index: int, network: nn.Module) -> None:
+        """Write a single ``QNetwork``'s weights into slice ``index`` (a new seed takes the
+        slot of one that finished); the bias padding stays zero."""
+        linears = [m for m in network.modules() if isinstance(m, nn.Linear)]
+        for lin, weight, bias, width in zip(
+            linears, self.weights, self.biases, self.widths, strict=True
+        ):
+            weight[index] = lin.weight.detach().T
+            bias[index] = 0.0
+            bias[index, 0, :width] = lin.bias.detach()
+
     def copy_into(self, index: int, network: nn.Module) -> None:
         """Write slice ``index`` into a single ``QNetwork`` of the same shape."""
         linears = [m for m in network.modules() if isinstance(m, nn.Linear)]
@@ -214,6 +227,14 @@ class SliceAdam:
             m.copy_(torch.where(keep, new_m, m))
             v.copy_(torch.where(keep, new_v, v))
 
+    @torch.no_grad()
+    def reset(self, index: int) -> None:
+        """Slice ``index`` starts afresh (a new seed in the slot): no steps, zero moments."""
+        self.steps[index] = 0.0
+        for m, v in zip(self.exp_avg, self.exp_avg_sq, strict=True):
+            m[index] = 0.0
+            v[index] = 0.0
+
     def keep(self, index: torch.Tensor, params) -> None:
         """Keep only the slices ``index`` (finished seeds leave), on the new ``params``."""
         self.params = list(params)
@@ -223,18 +244,130 @@ class SliceAdam:
         self._scratch = [(torch.empty_like(p), torch.empty_like(p)) for p in self.params]
 
 
+class FusedSliceAdam:
+    """torch's fused Adam over stacked ``(S, …)`` parameters, with one step counter per slice.
+
+    ``torch.optim.Adam(fused=True)`` keeps one step count per tensor, so a seed that joins a
+    running group (``train_many``'s ``slots``) would inherit the others' bias correction. This
+    optimiser calls the same fused kernel (``torch._fused_adam_``) on each seed's slice of
+    each tensor, with that seed's own step count: the kernel works element by element and
+    every slice holds a whole number of vectors (:data:`BIAS_PAD`), so a slice gets bitwise
+    the numbers ``torch.optim.Adam(fused=True)`` gives it in a group that started together
+    (``tests/test_batched.py``). Slices outside the mask are not passed at all: their weights
+    and moments stay as they are.
+
+    Unlike :class:`SliceAdam` (whose own arithmetic rounds a little differently), it is for
+    groups whose seeds would all start learning at the same step if they started together —
+    the uniform, quantile and prioritized memories — so a seed's numbers stay those of the
+    shipped runs.
+    """
+
+    BETAS = (0.9, 0.999)
+    EPS = 1e-8
+
+    def __init__(self, params, lr: float):
+        self.params = list(params)
+        self.lr = float(lr)
+        n = self.params[0].shape[0]
+        # one float32 scalar per seed, as torch's Adam keeps one per tensor
+        self.steps = [torch.zeros(()) for _ in range(n)]
+        self.exp_avg = [torch.zeros_like(p) for p in self.params]
+        self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
+
+    def zero_grad(self) -> None:
+        """Drop every gradient (``p.grad = None``), as torch's ``zero_grad()`` does by default."""
+        for p in self.params:
+            p.grad = None
+
+    @torch.no_grad()
+    def step(self, mask: torch.Tensor) -> None:
+        """One Adam step for the slices where ``mask`` ((S,) bool) is True."""
+        on = [bool(x) for x in mask.tolist()]
+        chosen = [i for i, x in enumerate(on) if x]
+        if not chosen:
+            return
+        params, grads, exp_avgs, exp_avg_sqs, steps = [], [], [], [], []
+        for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq, strict=True):
+            slices = zip(
+                p.detach().unbind(0), p.grad.unbind(0), m.unbind(0), v.unbind(0), strict=True
+            )
+            for i, (p_i, g_i, m_i, v_i) in enumerate(slices):
+                if on[i]:
+                    params.append(p_i)
+                    grads.append(g_i)
+                    exp_avgs.append(m_i)
+                    exp_avg_sqs.append(v_i)
+                    steps.append(self.steps[i])
+        torch._foreach_add_([self.steps[i] for i in chosen], 1)  # once per seed, as torch's
+        beta1, beta2 = self.BETAS
+        torch._fused_adam_(
+            params,
+            grads,
+            exp_avgs,
+            exp_avg_sqs,
+            [],
+            steps,
+            amsgrad=False,
+            lr=self.lr,
+            beta1=beta1,
+            beta2=beta2,
+            weight_decay=0.0,
+            eps=self.EPS,
+            maximize=False,
+        )
+
+    @torch.no_grad()
+    def reset(self, index: int) -> None:
+        """Slice ``index`` starts afresh (a new seed in the slot): no steps, zero moments."""
+        self.steps[index] = torch.zeros(())
+        for m, v in zip(self.exp_avg, self.exp_avg_sq, strict=True):
+            m[index] = 0.0
+            v[index] = 0.0
+
+    def keep(self, index: torch.Tensor, params) -> None:
+        """Keep only the slices ``index`` (finished seeds leave), on the new ``params``."""
+        self.params = list(params)
+        self.steps = [self.steps[i] for i in index.tolist()]
+        self.exp_avg = [m[index].clone() for m in self.exp_avg]
+        self.exp_avg_sq = [v[index].clone() for v in self.exp_avg_sq]
+
+
+ADAMS = ("torch", "slice", "fused_slice")
+"""The optimisers of ``train_many``'s stacked networks: torch's fused Adam (one step count
+for all seeds), :class:`SliceAdam` and :class:`FusedSliceAdam` (one per seed)."""
+
+
 class _BatchedLearner:
     """The stacked online network, its Adam, an optional stacked target network.
 
-    ``per_seed_start``: seeds may start learning at different steps (a cluster memory): use
-    :class:`SliceAdam` and per-seed learning-step counts (for the target-network copies).
+    ``per_seed_start``: seeds may start learning at different steps (a cluster memory, or a
+    seed that takes a finished one's slot): per-seed learning-step counts (for the
+    target-network copies) and an Adam with one step count per seed, ``adam`` (one of
+    :data:`ADAMS`; default :class:`SliceAdam` with ``per_seed_start``, else torch's).
     """
 
-    def __init__(self, agents: Sequence[DQNAgent], config: DQNConfig, per_seed_start: bool = False):
+    def __init__(
+        self,
+        agents: Sequence[DQNAgent],
+        config: DQNConfig,
+        per_seed_start: bool = False,
+        adam: str | None = None,
+    ):
         self.online = BatchedQNetwork([a.online for a in agents])
         self.per_seed_start = bool(per_seed_start)
-        if self.per_seed_start:
+        adam = adam if adam is not None else ("slice" if self.per_seed_start else "torch")
+        if adam not in ADAMS:
+            raise ValueError(f"adam must be one of {', '.join(ADAMS)}, got {adam!r}")
+        if (adam == "torch") == self.per_seed_start:
+            raise ValueError(
+                f"adam={adam!r} with per_seed_start={self.per_seed_start}: seeds that start "
+                "learning at different steps need one step count each ('slice' or "
+                "'fused_slice'), seeds that start together torch's ('torch')"
+            )
+        if adam == "slice":
             self.optimizer = SliceAdam(self.online.parameters(), lr=config.learning_rate)
+        elif adam == "fused_slice":
+            self.optimizer = FusedSliceAdam(self.online.parameters(), lr=config.learning_rate)
         else:
             self.optimizer = torch.optim.Adam(
                 self.online.parameters(), lr=config.learning_rate, fused=True
@@ -249,6 +382,17 @@ class _BatchedLearner:
         if self.target_update:
             self.target = BatchedQNetwork([a.online for a in agents]).requires_grad_(False)
         self.learning_steps = 0
+
+    def replace(self, index: int, agent: DQNAgent) -> None:
+        """A new seed takes slot ``index``: its initial weights (online and target), no
+        learning steps, fresh Adam moments. The other slices are untouched."""
+        if not self.per_seed_start:
+            raise RuntimeError("a seed can take a slot only with per_seed_start")
+        self.online.replace(index, agent.online)
+        if self.target is not None:
+            self.target.replace(index, agent.online)
+        self.seed_learning_steps[index] = 0
+        self.optimizer.reset(index)
 
     def keep(self, slices: Sequence[int]) -> None:
         """Keep only ``slices`` of the stacked weights, with their Adam moments and target.
@@ -331,8 +475,12 @@ class _BatchedLearner:
         target = bootstrap_targets(r, next_value, terminated, self.gamma)
         td_errors = q.gather(2, a).squeeze(2) - target
         losses = td_loss(td_errors, self.loss)
-        if batches[0].weights is not None:
-            losses = torch.from_numpy(np.stack([b.weights for b in batches])) * losses
+        weights = [b.weights for b in batches]
+        if any(w is not None for w in weights):  # prioritized: importance-sampling weights
+            # a seed that is not learning yet has a placeholder batch without weights
+            ones = np.ones(len(batches[0].actions), dtype=np.float32)
+            stacked = np.stack([ones if w is None else w for w in weights])
+            losses = torch.from_numpy(stacked) * losses
         per_seed = torch.mean(losses, dim=1)
         self.last_td_errors = td_errors.detach().numpy()
         if not self.per_seed_start:
@@ -362,7 +510,11 @@ class _BatchedLearner:
 
 
 def train_many(
-    config: DQNConfig, seeds: Sequence[int], progress: bool = True, threads: int | None = 1
+    config: DQNConfig,
+    seeds: Sequence[int],
+    progress: bool = True,
+    threads: int | None = 1,
+    slots: int | None = None,
 ) -> list[TrainResult]:
     """Train one agent per seed, in lockstep, with stacked networks.
 
@@ -376,21 +528,30 @@ def train_many(
         seeds: distinct ints >= 0.
         progress: a ``tqdm.auto`` bar over environment steps.
         threads: torch threads during the run (None: leave torch's setting alone).
+        slots: at most this many seeds train at once (default: all). When a seed finishes,
+            the next seed of ``seeds`` takes its slot, so the group stays full instead of
+            running its last seeds nearly alone: a step costs about the same for 1 seed as for
+            6 (benchmarks/bench_grid.py). Each seed's numbers are the same either way.
 
     Returns:
         One :class:`~dqn_lessons.train.TrainResult` per seed, in the order of ``seeds``;
-        ``seconds`` is the wall time until that seed finished (shared by all seeds).
+        ``seconds`` is the wall time from the moment that seed joined the group until it
+        finished.
 
     >>> from dqn_lessons.config import PAPER_CONFIGS
     >>> tiny = replace(PAPER_CONFIGS["cl1"], episodes=3, learning_starts=64)
     >>> [len(r.scores) for r in train_many(tiny, seeds=[0, 1], progress=False)]
     [3, 3]
+    >>> [r.scores.tolist() for r in train_many(tiny, [0, 1, 2], progress=False, slots=1)] == [
+    ...     r.scores.tolist() for r in train_many(tiny, [0, 1, 2], progress=False)]
+    True
     """
     if not isinstance(config, DQNConfig):
         raise ValueError(f"config must be a DQNConfig, got {type(config).__name__}")
     seeds = check_seeds(seeds)
+    slots = len(seeds) if slots is None else check_int("slots", slots, 1)
     with torch_threads(threads):
-        return _train_many(config, seeds, progress)
+        return _train_many(config, seeds, progress, min(slots, len(seeds)))
 
 
 class _StackedGreedy:
@@ -406,24 +567,33 @@ class _StackedGreedy:
         return int(self.actions[i])
 
 
-def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[TrainResult]:
-    runs = [SeedRun(replace(config, seed=seed)) for seed in seeds]
-    # Only a cluster memory's length can fall behind the step count (see the module docstring).
-    per_seed_start = config.memory == "cluster"
-    learner = _BatchedLearner([run.agent for run in runs], config, per_seed_start=per_seed_start)
-    max_steps = config.max_steps if config.max_steps is not None else np.inf
-    start_time = time.perf_counter()
-    total_steps = 0
-    bar = tqdm(desc=f"{config.name} × {len(runs)} seeds", disable=not progress, unit="step")
+def _train_many(
+    config: DQNConfig, seeds: list[int], progress: bool, slots: int
+) -> list[TrainResult]:
+    def join(seed: int) -> SeedRun:
+        run = SeedRun(replace(config, seed=seed))
+        run.joined = time.perf_counter()
+        return run
 
-    active = list(runs)  # active[i] owns slice i of the learner's stacked weights
-    while active and total_steps < max_steps:
+    pending = list(seeds)
+    active = [join(pending.pop(0)) for _ in range(slots)]  # active[i] owns slice i
+    # Seeds learn from different steps when a cluster memory's length falls behind the step
+    # count (see the module docstring) or when a seed joins a running group; the Adam for it
+    # is the one whose numbers the seed would get in a group that started together.
+    per_seed_start = config.memory == "cluster" or bool(pending)
+    adam = "slice" if config.memory == "cluster" else ("fused_slice" if pending else "torch")
+    learner = _BatchedLearner([run.agent for run in active], config, per_seed_start, adam)
+    max_steps = config.max_steps if config.max_steps is not None else np.inf
+    results: dict[int, TrainResult] = {}
+    group_steps = 0
+    bar = tqdm(desc=f"{config.name} × {len(seeds)} seeds", disable=not progress, unit="step")
+    while active:
         # 1. act (each seed learns once ITS memory holds learning_starts transitions, as it
         # would alone), 2. step and 3. store, seed by seed; one forward for the greedy actions
         greedy = _StackedGreedy(learner, np.stack([run.state for run in active]))
         for i, run in enumerate(active):
             run.store(run.act(partial(greedy, i)))
-        total_steps += 1
+        group_steps += 1
         # 4. sample and learn: batched gradient steps for every active seed
         learns = np.array([run.learns_now() for run in active])
         if learns.any():
@@ -438,17 +608,33 @@ def _train_many(config: DQNConfig, seeds: list[int], progress: bool) -> list[Tra
                 for i, run in enumerate(active):
                     if learns[i]:
                         run.learned(batches[i], losses[i], learner.last_td_errors[i])
-        # 5. episodes that ended; seeds that are done leave the stacked networks
-        finished = [i for i, run in enumerate(active) if run.advance() and run.finished]
-        if finished:
-            active = _retire(active, finished, learner, start_time)
-        if total_steps % TRIM_EVERY == 0:
+        # 5. episodes that ended; a seed is done with its scored episodes or its step budget
+        # (an episode cut short by the budget is not counted); the next seed takes its slot
+        done = [
+            i
+            for i, run in enumerate(active)
+            if (run.advance() and run.finished) or run.steps >= max_steps
+        ]
+        leaving = []
+        for i in done:
+            run = active[i]
+            learner.online.copy_into(i, run.agent.online)
+            results[run.config.seed] = run.result(time.perf_counter() - run.joined)
+            if pending:
+                active[i] = join(pending.pop(0))
+                learner.replace(i, active[i].agent)
+            else:
+                leaving.append(i)
+        if leaving:
+            keep = [i for i in range(len(active)) if i not in leaving]
+            if keep:
+                learner.keep(keep)
+            active = [active[i] for i in keep]
+        if group_steps % TRIM_EVERY == 0:
             release_free_memory()
         bar.update(1)
-    # stopped by max_steps: the running episodes are not counted
-    _retire(active, list(range(len(active))), learner, start_time)
     bar.close()
-    return [run.result() for run in runs]
+    return [results[seed] for seed in seeds]
 
 
 def _placeholder_batch(batch_size: int, state_dim: int) -> Batch:
@@ -463,14 +649,3 @@ def _placeholder_batch(batch_size: int, state_dim: int) -> Batch:
         indices=np.zeros(batch_size, dtype=np.int64),
         weights=None,
     )
-
-
-def _retire(active: list[SeedRun], finished: list[int], learner: _BatchedLearner, start_time):
-    """Give finished seeds their final weights, drop their slices; return the still active."""
-    for i in finished:
-        learner.online.copy_into(i, active[i].agent.online)
-        active[i].seconds = time.perf_counter() - start_time
-    keep = [i for i in range(len(active)) if i not in finished]
-    if keep:
-        learner.keep(keep)
-    return [active[i] for i in keep]

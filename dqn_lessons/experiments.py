@@ -523,8 +523,11 @@ def resolve_configs(configs: Iterable[str | DQNConfig] | Mapping[str, DQNConfig]
     return resolved
 
 
-def _run_group(config: DQNConfig, seeds: Sequence[int], meta: dict) -> list[dict]:
-    """Train ``config`` for ``seeds`` (in one process) and return their JSON-ready records.
+def _run_group(
+    config: DQNConfig, seeds: Sequence[int], meta: dict, slots: int | None = None
+) -> tuple[list[dict], float]:
+    """Train ``config`` for ``seeds`` (in one process, at most ``slots`` at once) and return
+    their JSON-ready records and the task's wall time in seconds.
 
     Top-level, so that process pools and Dask can pickle it. Always ``train_many``, even for
     one seed: its seeds are independent slices, so a run's numbers do not depend on which
@@ -534,11 +537,13 @@ def _run_group(config: DQNConfig, seeds: Sequence[int], meta: dict) -> list[dict
     """
     from .batched import train_many
 
-    results = train_many(config, seeds, progress=False)
+    start = time.perf_counter()
+    results = train_many(config, seeds, progress=False, slots=slots)
+    seconds = time.perf_counter() - start
     created = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     # the machine of the worker that trained them (a Dask worker may be another computer)
     meta = {**meta, "machine": machine_record(), "created": created}
-    return [_result_record(r, meta) for r in results]
+    return [_result_record(r, meta) for r in results], seconds
 
 
 def default_executor(workers: int | None = None) -> concurrent.futures.Executor:
@@ -564,6 +569,7 @@ def run_grid(
     command: str | None = None,
     force: bool = False,
     on_group: Callable[[str], None] | None = None,
+    slots: int | None = None,
 ) -> list[Path]:
     """Run every (config, seed) pair under the protocol; skip pairs already on disk.
 
@@ -580,7 +586,12 @@ def run_grid(
             ``run_grid(..., executor=distributed.Client(address).get_executor())``.
         progress: a ``tqdm.auto`` bar over runs.
         quick: tiny budgets through the same code (CI, quick mode).
-        seeds_per_task: seeds trained together in one task (``train_many``).
+        seeds_per_task: seeds trained in one task (``train_many``); their files are written
+            when the task ends.
+        slots: at most this many of a task's seeds train at once (default: all of them);
+            when one finishes, the task's next seed takes its slot (``train_many``'s
+            ``slots``), so the group does not run its last seeds nearly alone. A seed's
+            numbers do not depend on it.
         command: recorded in each file (the CLI passes its own command line).
         force: rerun pairs whose files exist too (each file is replaced atomically when its
             group finishes, so an interrupted forced run leaves old or new files, never half).
@@ -594,6 +605,8 @@ def run_grid(
     configs = resolve_configs(configs)
     seeds = check_seeds(seeds)
     check_int("seeds_per_task", seeds_per_task, 1)
+    if slots is not None:
+        check_int("slots", slots, 1)
     out_dir = Path(out_dir)
     prepare = quick_config if quick else protocol_config
     meta = run_meta(
@@ -618,14 +631,14 @@ def run_grid(
     if own_executor:
         executor = default_executor(min(len(tasks), os.cpu_count() or 1))
     try:
-        futures = [executor.submit(_run_group, cfg, group, meta) for cfg, group in tasks]
+        futures = [executor.submit(_run_group, cfg, group, meta, slots) for cfg, group in tasks]
         for future in concurrent.futures.as_completed(futures):
-            records = future.result()
+            records, seconds = future.result()
             for record in records:
                 write_atomically(run_path(out_dir, record["name"], record["seed"]), record)
                 bar.update(1)
             if on_group is not None and records:
-                on_group(group_rate(records))
+                on_group(group_rate(records, seconds))
     finally:
         if own_executor:
             executor.shutdown(cancel_futures=True)
@@ -633,17 +646,20 @@ def run_grid(
     return [run_path(out_dir, c.name, s) for c in configs for s in seeds]
 
 
-def group_rate(records: Sequence[Mapping]) -> str:
+def group_rate(records: Sequence[Mapping], seconds: float | None = None) -> str:
     """One line on a finished group of seeds (result records of one config): its seeds, its
-    seed-steps, its wall time (the slowest seed's ``seconds``: the group ran until its last
-    seed finished) and the wall time per seed-step.
+    seed-steps, its wall time and the wall time per seed-step.
+
+    ``seconds``: the task's wall time; default the slowest seed's ``seconds`` (right for a
+    group whose seeds all started together: it ran until its last seed finished).
 
     >>> group_rate([{"name": "cl1", "seed": 3, "steps": 250_000, "seconds": 100.0},
     ...             {"name": "cl1", "seed": 4, "steps": 150_000, "seconds": 60.0}])
     'cl1 seeds 3, 4: 0.40 M seed-steps in 100 s, 0.250 ms per seed-step'
     """
     steps = sum(int(r["steps"]) for r in records)
-    seconds = max(float(r["seconds"]) for r in records)
+    if seconds is None:
+        seconds = max(float(r["seconds"]) for r in records)
     seeds = ", ".join(str(r["seed"]) for r in records)
     rate = 1000 * seconds / steps if steps else float("nan")
     return (

@@ -300,6 +300,107 @@ def test_slice_adam_in_place_path_is_bitwise_the_masked_one(masks, lr, seed):
             assert torch.equal(a, b)
 
 
+@settings(max_examples=25, deadline=None)
+@given(
+    masks=st.lists(st.lists(st.booleans(), min_size=3, max_size=3), min_size=1, max_size=12),
+    lr=st.sampled_from([1e-3, 6.3e-4, 4e-3]),
+    seed=st.integers(0, 2**16),
+)
+def test_fused_slice_adam_gives_each_slice_torchs_fused_adam_bitwise(masks, lr, seed):
+    """Each slice of FusedSliceAdam follows torch.optim.Adam(fused=True) run on that slice's
+    own steps, bit for bit, and a masked-out slice keeps its weights, moments and count."""
+    from dqn_lessons.batched import FusedSliceAdam
+
+    gen = torch.Generator().manual_seed(seed)
+    shapes = [(3, 4, 64), (3, 1, 64), (3, 64, 64), (3, 1, 64), (3, 64, 2), (3, 1, 16)]
+    ours_params = [torch.randn(shape, generator=gen) for shape in shapes]
+    # one torch Adam per slice, on that slice alone: what the seed would get on its own
+    alone = [[p[i].clone().requires_grad_(True) for p in ours_params] for i in range(3)]
+    references = [torch.optim.Adam(params, lr=lr, fused=True) for params in alone]
+    ours = FusedSliceAdam(ours_params, lr=lr)
+    for row in masks:
+        grads = [torch.randn(shape, generator=gen) for shape in shapes]
+        for p, g in zip(ours_params, grads, strict=True):
+            p.grad = g.clone()
+        ours.step(torch.tensor(row))
+        for i, stepping in enumerate(row):
+            if stepping:
+                for q, g in zip(alone[i], grads, strict=True):
+                    q.grad = g[i].clone()
+                references[i].step()
+    for i in range(3):
+        assert float(ours.steps[i]) == sum(row[i] for row in masks)
+        for j, q in enumerate(alone[i]):
+            assert torch.equal(ours_params[j][i], q.detach())
+            state = references[i].state.get(q)
+            exp_avg = state["exp_avg"] if state else torch.zeros_like(q)
+            assert torch.equal(ours.exp_avg[j][i], exp_avg)
+
+
+def test_fused_slice_adam_reset_starts_a_slice_afresh():
+    from dqn_lessons.batched import FusedSliceAdam, SliceAdam
+
+    for adam in (FusedSliceAdam, SliceAdam):
+        p = torch.ones(2, 1, 16)
+        opt = adam([p], lr=0.1)
+        p.grad = torch.ones(2, 1, 16)
+        opt.step(torch.tensor([True, True]))
+        opt.reset(1)
+        assert [float(s) for s in opt.steps] == [1.0, 0.0]
+        assert (opt.exp_avg[0][1] == 0).all() and (opt.exp_avg_sq[0][1] == 0).all()
+        assert (opt.exp_avg[0][0] != 0).all()
+
+
+REFILL_CONFIGS = {
+    **GROUPING_CONFIGS,
+    "target-network": BEYOND_CONFIGS["cl1_target"],
+    "double-dqn": BEYOND_CONFIGS["cl1_double"],
+}
+
+
+@pytest.mark.parametrize("kind", list(REFILL_CONFIGS))
+def test_a_seed_that_takes_a_finished_seeds_slot_trains_as_in_a_full_group(kind, monkeypatch):
+    """slots=2 over five seeds: three seeds join a running group, at different steps, while
+    the others learn; each seed's scores, ε, losses, steps and final weights are bitwise those
+    of the group that started all five together."""
+    config = replace(REFILL_CONFIGS[kind], episodes=40, max_steps=2500, learning_starts=300)
+    if config.exploration == "modified":
+        config = replace(config, epsilon_decay=0.01)
+    together = train_many(config, [0, 1, 2, 3, 4], progress=False)
+    joined = []
+    real_replace = _BatchedLearner.replace
+    monkeypatch.setattr(
+        _BatchedLearner,
+        "replace",
+        lambda self, i, agent: (joined.append(i), real_replace(self, i, agent)),
+    )
+    refilled = train_many(config, [0, 1, 2, 3, 4], progress=False, slots=2)
+    assert len(joined) == 3  # seeds 2, 3 and 4 each took a finished seed's slot
+    for a, b in zip(together, refilled, strict=True):
+        np.testing.assert_array_equal(b.scores, a.scores)
+        np.testing.assert_array_equal(b.epsilons, a.epsilons)
+        np.testing.assert_array_equal(b.losses, a.losses)
+        assert (b.steps, b.learning_started) == (a.steps, a.learning_started)
+        for p, q in zip(a.agent.online.parameters(), b.agent.online.parameters(), strict=True):
+            assert torch.equal(p, q)
+
+
+def test_each_seed_that_joins_gets_its_own_step_budget():
+    config = replace(PAPER_CONFIGS["cl1"], episodes=10**6, max_steps=700, learning_starts=300)
+    results = train_many(config, [0, 1, 2], progress=False, slots=1)
+    assert [r.steps for r in results] == [700, 700, 700]
+    alone = train_many(config, [2], progress=False)[0]
+    np.testing.assert_array_equal(results[2].scores, alone.scores)
+
+
+def test_bad_slots():
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="slots"):
+            train_many(PAPER_CONFIGS["cl1"], [0], progress=False, slots=bad)
+    with pytest.raises(ValueError, match="adam must be one of"):
+        _BatchedLearner([], DQNConfig(), adam="sgd")
+
+
 # -- lesson 10's settings: Huber, clipping, several gradient steps, linear ε, other tasks -------
 
 

@@ -133,7 +133,7 @@ def test_reproduce_says_what_is_present_and_force_reruns(grid, grid_copy, capsys
     printed = capsys.readouterr().out
     assert "4 of 4 runs present" in printed and "nothing to do" in printed
     assert "--force" in printed and "verify" in printed
-    assert quick_grid(out, "--force") == 0
+    assert quick_grid(out, "--force", "--slots", "1") == 0  # one seed at a time, handed on
     assert "running 4 (--force" in capsys.readouterr().out
     after = (out / "cl1" / "seed-0001.json").read_text()
     assert json.loads(after)["scores"] == json.loads(before)["scores"]

@@ -118,6 +118,35 @@ def test_atomic_write_leaves_the_old_file_when_writing_fails(tmp_path):
     assert list(path.parent.iterdir()) == [path]
 
 
+def test_a_grid_with_slots_writes_the_same_runs(grid, tmp_path):
+    """Four seeds of a task in two slots (two seeds join a running group) give the files the
+    fixture's groups of two wrote, score for score; the group's line names the task's time."""
+    out, _ = grid
+    lines = []
+    with concurrent.futures.ThreadPoolExecutor(1) as executor:
+        run_grid(
+            ["cl1", "norm8"],
+            [0, 1, 2, 3],
+            tmp_path,
+            executor=executor,
+            progress=False,
+            quick=True,
+            seeds_per_task=4,
+            slots=2,
+            on_group=lines.append,
+        )
+    for name in ("cl1", "norm8"):
+        for seed in (0, 1):
+            again, before = load_run(run_path(tmp_path, name, seed)), load_run(
+                run_path(out, name, seed)
+            )
+            np.testing.assert_array_equal(again.scores, before.scores)
+            assert again.steps == before.steps
+    assert len(lines) == 2 and all("seeds 0, 1, 2, 3:" in line for line in lines)
+    with pytest.raises(ValueError, match="slots"):
+        run_grid(["cl1"], [0], tmp_path, slots=0)
+
+
 def test_bad_input(tmp_path):
     with pytest.raises(ValueError, match="unknown config 'cl2'"):
         resolve_configs(["cl1", "cl2"])
