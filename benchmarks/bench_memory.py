@@ -135,21 +135,40 @@ class ReferenceClusterMemory:
                 best, best_distance = i, distance
         self.buffer[best].append(transition)
 
-    def weighted_sample(self, state: np.ndarray) -> tuple:
-        """Normalised weights from per-cluster loops; shares floored (batches may come short)."""
+    def weighted_sample(self, state: np.ndarray, weighting: str = "normalised") -> tuple:
+        """Weights from per-cluster loops; shares floored (batches may come short).
+
+        ``weighting="normalised"`` is the code's ``weighted_sample`` (three loops over the
+        clusters: total distance, total weight, then each weight and its draws);
+        ``"reciprocal"`` is its ``weighted_sampleV2``, ``w_c = (1 / d_c) / sum_c' (1 / d_c')``
+        (two loops: the total of the reciprocals, then each weight and its draws).
+        """
         current = np.squeeze(state)
-        total_distance = 0.0
-        for cluster in self.buffer:
-            total_distance += np.linalg.norm(current - np.squeeze(self._centre(cluster)[0]))
-        total_weight = 0.0
-        for cluster in self.buffer:
-            distance = np.linalg.norm(current - np.squeeze(self._centre(cluster)[0]))
-            total_weight += 1 - distance / total_distance
         picked: list[tuple] = []
-        for cluster in self.buffer:
-            distance = np.linalg.norm(current - np.squeeze(self._centre(cluster)[0]))
-            weight = (1 - distance / total_distance) / total_weight
-            picked += random.sample(cluster, int(weight * self.batch_size))
+        if weighting == "normalised":
+            total_distance = 0.0
+            for cluster in self.buffer:
+                total_distance += np.linalg.norm(current - np.squeeze(self._centre(cluster)[0]))
+            total_weight = 0.0
+            for cluster in self.buffer:
+                distance = np.linalg.norm(current - np.squeeze(self._centre(cluster)[0]))
+                total_weight += 1 - distance / total_distance
+            for cluster in self.buffer:
+                distance = np.linalg.norm(current - np.squeeze(self._centre(cluster)[0]))
+                weight = (1 - distance / total_distance) / total_weight
+                picked += random.sample(cluster, int(weight * self.batch_size))
+        elif weighting == "reciprocal":
+            total_reciprocal = 0.0
+            for cluster in self.buffer:
+                total_reciprocal += 1 / np.linalg.norm(
+                    current - np.squeeze(self._centre(cluster)[0])
+                )
+            for cluster in self.buffer:
+                distance = np.linalg.norm(current - np.squeeze(self._centre(cluster)[0]))
+                weight = (1 / distance) / total_reciprocal
+                picked += random.sample(cluster, int(weight * self.batch_size))
+        else:
+            raise ValueError(f"weighting must be 'normalised' or 'reciprocal', got {weighting!r}")
         return reference_batch(picked)
 
 
@@ -292,6 +311,9 @@ def comparison_table(repeats: int, quick: bool) -> None:
     clusters = filled(
         ClusterMemory(MEMORY_SIZE, STATE_DIM, N_CLUSTERS, weighting="normalised", seed=0), fill
     )
+    reciprocal_clusters = filled(
+        ClusterMemory(MEMORY_SIZE, STATE_DIM, N_CLUSTERS, weighting="reciprocal", seed=0), fill
+    )
     reference = filled_reference(ReferenceMemory(MEMORY_SIZE, BATCH_SIZE), fill)
     reference_clusters = filled_reference(
         ReferenceClusterMemory(MEMORY_SIZE, BATCH_SIZE, N_CLUSTERS), fill
@@ -356,6 +378,14 @@ def comparison_table(repeats: int, quick: bool) -> None:
             "cluster weighted sample (k=8)",
             lambda: clusters.sample(BATCH_SIZE, state=current),
             lambda: reference_clusters.weighted_sample(current.reshape(1, -1)),
+            100,
+            fast,
+            slow * 5,
+        ),
+        (
+            "cluster reciprocal sample (k=8)",
+            lambda: reciprocal_clusters.sample(BATCH_SIZE, state=current),
+            lambda: reference_clusters.weighted_sample(current.reshape(1, -1), "reciprocal"),
             100,
             fast,
             slow * 5,

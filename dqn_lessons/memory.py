@@ -57,6 +57,7 @@ same seed and the same additions give the same batches.
 from __future__ import annotations
 
 import math
+import operator
 from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
@@ -246,15 +247,18 @@ class _Storage:
         self.terminated[slot] = terminated
 
     def gather(self, slots: np.ndarray) -> Batch:
-        """One fancy index per array: the transitions at ``slots`` ((B,) int64) as a Batch."""
+        """One index per array: the transitions at ``slots`` ((B,) int64) as a Batch."""
+        # ``take`` along axis 0 copies the same rows as ``states[slots]`` (also C-contiguous, also
+        # raising on a slot out of range) for a fraction of fancy indexing's cost on 2-D arrays;
+        # on 1-D arrays plain indexing is the cheaper of the two.
         return Batch(
-            states=self.states[slots],
-            actions=self.actions[slots],
-            rewards=self.rewards[slots],
-            next_states=self.next_states[slots],
-            terminated=self.terminated[slots],
-            indices=slots,
-            weights=None,
+            self.states.take(slots, 0),
+            self.actions[slots],
+            self.rewards[slots],
+            self.next_states.take(slots, 0),
+            self.terminated[slots],
+            slots,
+            None,
         )
 
 
@@ -264,6 +268,15 @@ def _check_sample_request(batch_size: object, stored: int, at_most_stored: bool 
     With ``at_most_stored`` (the uniform and prioritized ring buffers), a batch may not be
     larger than the number of ``stored`` transitions either.
     """
+    # Every ``sample`` calls this: a plain valid int passes in Python alone, anything else gets
+    # the full checks and their error messages.
+    if (
+        type(batch_size) is int
+        and batch_size >= 1
+        and stored
+        and not (at_most_stored and batch_size > stored)
+    ):
+        return batch_size
     batch_size = check_int("batch_size", batch_size, 1)
     if stored == 0:
         raise ValueError("cannot sample from an empty memory: add transitions first")
@@ -637,20 +650,27 @@ def normalised_weights(distances) -> np.ndarray:
         >>> normalised_weights([0.0, 0.0]).tolist(), normalised_weights([5.0]).tolist()
         ([0.5, 0.5], [1.0])
     """
-    return _normalised_weights(_check_distances(distances))
+    return np.array(_normalised_weights(_check_distances(distances)))
 
 
-def _normalised_weights(d: np.ndarray) -> np.ndarray:
-    """:func:`normalised_weights` on distances already validated."""
+def _normalised_weights(d: np.ndarray) -> list[float]:
+    """:func:`normalised_weights` on validated (k,) float64 distances, as a list of k floats.
+
+    A list, because :meth:`ClusterMemory.sample` turns the weights straight into shares on k
+    numbers, where Python arithmetic costs less than numpy's per-call overhead.
+    """
     k = d.size
-    total = d.sum()
+    # np.add.reduce is what d.sum() calls: the same pairwise summation order
+    total = float(np.add.reduce(d))
     if k == 1 or total == 0.0:
-        return np.full(k, 1.0 / k)
+        return [1.0 / k] * k
     if not math.isfinite(total):  # huge distances: rescale so that the sum cannot overflow
         d = d / d.max()
-        total = d.sum()
+        total = float(np.add.reduce(d))
     # Since sum_c (1 - d_c / total) = k - 1, the paper's formula is (total - d_c) / ((k-1) total).
-    return (total - d) / ((k - 1) * total)
+    # Per entry one IEEE subtraction and one division, as numpy's (total - d) / denominator.
+    denominator = (k - 1) * total
+    return [(total - x) / denominator for x in d.tolist()]
 
 
 def reciprocal_weights(distances) -> np.ndarray:
@@ -680,17 +700,20 @@ def reciprocal_weights(distances) -> np.ndarray:
         >>> reciprocal_weights([0.0, 2.0, 0.0]).tolist()
         [0.5, 0.0, 0.5]
     """
-    return _reciprocal_weights(_check_distances(distances))
+    return np.array(_reciprocal_weights(_check_distances(distances)))
 
 
-def _reciprocal_weights(d: np.ndarray) -> np.ndarray:
-    """:func:`reciprocal_weights` on distances already validated."""
-    nearest = d.min()
+def _reciprocal_weights(d: np.ndarray) -> list[float]:
+    """:func:`reciprocal_weights` on validated (k,) float64 distances, as a list of k floats."""
+    values = d.tolist()
+    nearest = min(values)  # the minimum is exact, whatever the order of comparisons
     if nearest == 0.0:  # zero-distance centres share all the weight
-        zero = d == 0.0
-        return zero / zero.sum()
+        share = 1.0 / values.count(0.0)  # what numpy's (d == 0) / (d == 0).sum() gives them
+        return [share if x == 0.0 else 0.0 for x in values]
     closeness = nearest / d  # in (0, 1]: 1 / d_c scaled so that nothing overflows
-    return closeness / closeness.sum()
+    # The sum stays numpy's (pairwise order); the k divisions are the same in Python.
+    total = float(np.add.reduce(closeness))
+    return [c / total for c in closeness.tolist()]
 
 
 def largest_remainder_shares(weights, total: int) -> np.ndarray:
@@ -717,17 +740,26 @@ def largest_remainder_shares(weights, total: int) -> np.ndarray:
     if w.ndim != 1 or w.size == 0 or not np.isfinite(w).all() or (w < 0).any() or w.sum() <= 0:
         raise ValueError(f"weights must be a non-empty 1-D array >= 0 with a positive sum, got {w}")
     total = check_int("total", total, 0)
-    return _largest_remainder_shares(w / w.sum(), total)
+    return np.array(_largest_remainder_shares((w / w.sum()).tolist(), total), dtype=np.int64)
 
 
-def _largest_remainder_shares(weights: np.ndarray, total: int) -> np.ndarray:
-    """:func:`largest_remainder_shares` for validated weights that sum to 1."""
-    raw = weights * total
-    shares = raw.astype(np.int64)  # floor, as raw >= 0
-    left_over = int(total - shares.sum())
+def _largest_remainder_shares(weights: list[float], total: int) -> list[int]:
+    """:func:`largest_remainder_shares` for validated weights that sum to 1, on lists.
+
+    Python on k numbers, each step exactly what a numpy version computes: ``w * total`` is
+    one IEEE product, ``int`` truncates like ``astype(np.int64)`` (the floor, as it is >= 0),
+    ``r - s`` is the same subtraction, and ``sorted`` is stable like
+    ``np.argsort(kind="stable")``, so ties go to the lower index.
+    """
+    raw = [w * total for w in weights]
+    shares = list(map(int, raw))
+    left_over = total - sum(shares)
     if left_over > 0:
-        order = np.argsort(-(raw - shares), kind="stable")
-        shares[order[:left_over]] += 1
+        remainders = list(map(operator.sub, raw, shares))
+        # Largest first; ``reverse=True`` keeps equal keys in index order (the sort stays
+        # stable), exactly as an ascending stable argsort of the negated remainders.
+        for c in sorted(range(len(raw)), key=remainders.__getitem__, reverse=True)[:left_over]:
+            shares[c] += 1
     return shares
 
 
@@ -840,7 +872,10 @@ class ClusterMemory:
         self._rng = as_generator(seed)
         # Cluster c owns the slots c * cluster_capacity ... (c + 1) * cluster_capacity - 1.
         self._storage = _Storage(self.capacity, self.state_dim)
-        self._sizes = np.zeros(self.n_clusters, dtype=np.int64)
+        # Row 0: each cluster's size (``_sizes``, a view); row 1: its first slot. One array, so
+        # that sample repeats both for every draw in a single np.repeat.
+        self._sizes_and_starts = np.zeros((2, self.n_clusters), dtype=np.int64)
+        self._sizes_and_starts[1] = np.arange(self.n_clusters) * self.cluster_capacity
         self._oldest = np.zeros(self.n_clusters, dtype=np.int64)  # position of each centre
         self._open = 0  # clusters opened so far; clusters 0 .. _open - 1 are non-empty
         # The flattened vector distances are measured on: (s, a, r, s', terminated) or s.
@@ -852,6 +887,27 @@ class ClusterMemory:
         self._mean = np.zeros(width, dtype=np.float64)
         self._m2 = np.zeros(width, dtype=np.float64)  # sum of squared deviations from the mean
         self._scale = np.ones(width, dtype=np.float64)  # what distances divide by
+        self._make_views()
+
+    def _make_views(self) -> None:
+        """Views into the arrays above, renewed only when a cluster opens, so that sampling
+        does not slice them every time: the sizes, the opened clusters' centre states (the
+        first state_dim entries of their vectors), and their sizes and starts."""
+        self._sizes = self._sizes_and_starts[0]
+        self._open_centre_states = self._centre_vectors[: self._open, : self.state_dim]
+        self._open_sizes_and_starts = self._sizes_and_starts[:, : self._open]
+
+    def __getstate__(self) -> dict:
+        # A pickled or deep-copied view comes back as an independent array, which add would
+        # no longer update: leave the views out and make them anew in __setstate__.
+        state = self.__dict__.copy()
+        for view in ("_sizes", "_open_centre_states", "_open_sizes_and_starts"):
+            del state[view]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._make_views()
 
     def __len__(self) -> int:
         return int(self._sizes.sum())
@@ -948,6 +1004,7 @@ class ClusterMemory:
             cluster = self._open
             self._open += 1
             self._centre_vectors[cluster] = vector
+            self._make_views()
         elif not standardised:  # distances to all k centres in one expression, then the nearest
             cluster = int(np.argmin(((self._centre_vectors - vector) ** 2).sum(axis=1)))
         else:  # the same on standardised features
@@ -976,10 +1033,14 @@ class ClusterMemory:
             ValueError: if the memory is empty, or ``state`` is missing, mis-shaped or
                 non-finite for a distance weighting.
         """
+        return np.array(self._weights(state))
+
+    def _weights(self, state) -> list[float]:
+        """:meth:`cluster_weights` as a list of floats, which :meth:`sample` uses directly."""
         if self._open == 0:
             raise ValueError("cannot sample from an empty memory: add transitions first")
         if self.weighting == "uniform":
-            return np.full(self._open, 1.0 / self._open)
+            return [1.0 / self._open] * self._open
         if state is None:
             raise ValueError(
                 f"state (the current state, shape ({self.state_dim},)) is required for "
@@ -989,12 +1050,14 @@ class ClusterMemory:
         if not _is_state(current, self.state_dim):  # lists are converted, bad input raises
             current = _check_state(state, self.state_dim, "state")
         # Each cached centre vector starts with the centre's state (float64, exactly as stored).
-        centre_states = self._centre_vectors[: self._open, : self.state_dim]
+        # ``x ** 2`` is np.square and ``x.sum(axis=1)`` is np.add.reduce: calling them directly
+        # skips a little dispatch and computes the very same numbers.
         if self.distance_scaling == "none":
-            distances = np.sqrt(((centre_states - current) ** 2).sum(axis=1))
+            difference = self._open_centre_states - current
         else:  # the state part of the scale the vectors are standardised with
-            scaled = (centre_states - current) / self._scale[: self.state_dim]
-            distances = np.sqrt((scaled**2).sum(axis=1))
+            difference = (self._open_centre_states - current) / self._scale[: self.state_dim]
+        squared = np.add.reduce(np.square(difference, out=difference), 1)  # axis 1
+        distances = np.sqrt(squared, out=squared)
         if self.weighting == "normalised":
             return _normalised_weights(distances)
         return _reciprocal_weights(distances)
@@ -1019,12 +1082,17 @@ class ClusterMemory:
                 missing or invalid.
         """
         batch_size = _check_sample_request(batch_size, self._open)
-        shares = _largest_remainder_shares(self.cluster_weights(state), batch_size)
-        clusters = np.repeat(np.arange(self._open), shares)
+        shares = _largest_remainder_shares(self._weights(state), batch_size)
+        # Each draw's cluster's size and first slot: shares[c] copies of cluster c's column.
+        per_draw = np.repeat(self._open_sizes_and_starts, shares, axis=1)
+        sizes, starts = per_draw[0], per_draw[1]  # (indexing rows is cheaper than unpacking)
         # A cluster that is not full was never evicted, so it occupies positions 0 .. size-1;
         # a full one occupies them all: a uniform position below its size is a stored one.
-        positions = (self._rng.random(batch_size) * self._sizes[clusters]).astype(np.int64)
-        return self._storage.gather(clusters * self.cluster_capacity + positions)
+        draws = self._rng.random(batch_size)
+        draws *= sizes  # in place: the same products as draws * sizes
+        slots = draws.astype(np.int64)  # the floor, as draws >= 0
+        slots += starts
+        return self._storage.gather(slots)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -16,12 +16,17 @@ states on a coarse grid (ties between centres, equal weights, ties in the larges
 runs of one repeated state and current states equal to a stored state (zero distances), huge
 and tiny magnitudes, batch sizes from 1 to larger than a cluster, samples before every cluster
 is open, current states given as lists, float32 and float64 arrays, and invalid requests.
+The public weight and share functions, and the other memories (which share the batch gathering
+and the batch-size check), have digests of their own; a memory copied or pickled halfway must
+continue the stream unchanged.
 """
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import itertools
+import pickle
 
 import numpy as np
 import pytest
@@ -29,8 +34,12 @@ import pytest
 from dqn_lessons.memory import (
     DISTANCE_SCALINGS,
     DISTANCES_ON,
+    QUANTILE_BINNINGS,
     WEIGHTINGS,
     ClusterMemory,
+    PrioritizedMemory,
+    QuantileMemory,
+    ReplayMemory,
     largest_remainder_shares,
     normalised_weights,
     reciprocal_weights,
@@ -72,8 +81,13 @@ def _as_given(rng: np.random.Generator, state: np.ndarray):
     return state if form == 1 else state.astype(np.float64)
 
 
-def stream_digest(k: int, weighting: str, scaling: str, distance_on: str, seed: int) -> str:
-    """The SHA-256 of everything one interleaved add / sample stream returns."""
+def stream_digest(
+    k: int, weighting: str, scaling: str, distance_on: str, seed: int, copier=None
+) -> str:
+    """The SHA-256 of everything one interleaved add / sample stream returns.
+
+    With ``copier``, the memory is replaced by ``copier(memory)`` halfway through the stream.
+    """
     rng = np.random.default_rng([seed, k, WEIGHTINGS.index(weighting)])
     state_dim = (4, 1, 3)[seed % 3]
     # k * m + r with 0 < r < k: a capacity k does not divide (except for k = 1)
@@ -91,6 +105,8 @@ def stream_digest(k: int, weighting: str, scaling: str, distance_on: str, seed: 
     stored: list[np.ndarray] = []
     repeat_left, repeated = 0, None
     for step in range(STEPS):
+        if copier is not None and step == STEPS // 2:
+            memory = copier(memory)
         if step == 0 or rng.random() < 0.35:  # step 0: sampling an empty memory raises
             batch_size = BATCH_SIZES[int(rng.integers(len(BATCH_SIZES)))]
             state = _as_given(rng, _random_state(rng, state_dim, stored))
@@ -152,6 +168,35 @@ def helpers_digest() -> str:
             _feed(digest, weights)
             for total in (0, 1, 7, 64, 200):
                 _feed(digest, largest_remainder_shares(weights, total))
+    return digest.hexdigest()[:24]
+
+
+def other_memories_digest() -> str:
+    """The other memories share the batch gathering and the batch-size check: their streams."""
+    builders = [lambda seed: ReplayMemory(37, 3, seed=seed)]
+    builders += [
+        lambda seed, b=b: QuantileMemory(41, 3, seed=seed, binning=b) for b in QUANTILE_BINNINGS
+    ]
+    builders += [lambda seed: PrioritizedMemory(29, 3, beta_steps=50, seed=seed)]
+    digest = hashlib.sha256()
+    for build, seed in itertools.product(builders, SEEDS):
+        rng = np.random.default_rng([seed, 99])
+        memory = build(seed)
+        for step in range(400):
+            if step == 0 or rng.random() < 0.3:
+                batch_size = BATCH_SIZES[int(rng.integers(len(BATCH_SIZES)))]
+                try:
+                    batch = memory.sample(batch_size, state=None)
+                except ValueError as error:  # empty, or larger than a ring buffer holds
+                    _feed(digest, str(error))
+                    continue
+                for field in batch:
+                    _feed(digest, field if field is not None else "None")
+                memory.learned(batch, rng.normal(size=batch_size))
+                continue
+            state = _random_state(rng, 3, [])
+            memory.add(state, int(rng.integers(2)), 1.0, -state, bool(rng.random() < 0.1))
+        _feed(digest, repr(memory._rng.bit_generator.state))
     return digest.hexdigest()[:24]
 
 
@@ -219,6 +264,7 @@ GOLDEN: dict[str, str] = {
     "16-reciprocal-standardised-state": "6aece27257d6599ec1910239",
 }
 GOLDEN_HELPERS = "40a5596396bb97a7dcb9d3e5"
+GOLDEN_OTHER_MEMORIES = "ae0190c7f846b77a8792d6e4"
 
 
 @pytest.mark.parametrize("k, weighting, scaling, distance_on", CASES)
@@ -227,8 +273,25 @@ def test_cluster_sample_stream_is_bitwise_unchanged(k, weighting, scaling, dista
     assert case_digest(k, weighting, scaling, distance_on) == GOLDEN[key]
 
 
+@pytest.mark.parametrize(
+    "copier",
+    [copy.deepcopy, lambda memory: pickle.loads(pickle.dumps(memory))],
+    ids=["deepcopy", "pickle"],
+)
+@pytest.mark.parametrize("k, weighting", [(4, "reciprocal"), (16, "normalised")])
+def test_a_copied_memory_continues_the_same_stream(copier, k, weighting):
+    # The memory keeps views into its own arrays; a copy must rebuild them, not copy them.
+    case = (k, weighting, "none", "transition")
+    expected = stream_digest(*case, seed=0)
+    assert stream_digest(*case, seed=0, copier=copier) == expected
+
+
 def test_weight_and_share_helpers_are_bitwise_unchanged():
     assert helpers_digest() == GOLDEN_HELPERS
+
+
+def test_the_other_memories_batches_are_bitwise_unchanged():
+    assert other_memories_digest() == GOLDEN_OTHER_MEMORIES
 
 
 if __name__ == "__main__":
@@ -237,3 +300,4 @@ if __name__ == "__main__":
         print(f'    "{"-".join(map(str, case))}": "{case_digest(*case)}",')
     print("}")
     print(f'GOLDEN_HELPERS = "{helpers_digest()}"')
+    print(f'GOLDEN_OTHER_MEMORIES = "{other_memories_digest()}"')
