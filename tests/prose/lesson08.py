@@ -52,15 +52,37 @@ def _margin_share(s: Sources) -> str:
     return f"{100 * TABLE1_MARGIN / _scores(s, 'cl1').mean():.0f} %"
 
 
-def _interval_flips(s: Sources) -> str:
+@cache
+def _first_ten_verdicts(root: str):
+    """The verdicts over seeds 0-9 of every configuration (Try this 1's second question)."""
+    from dqn_lessons.experiments import load_results
+    from dqn_lessons.verdicts import planned_verdicts, seed_scores_of
+
+    scores = seed_scores_of(load_results(f"{root}/results/paper"))
+    first = {name: {k: v for k, v in seeds.items() if k < 10} for name, seeds in scores.items()}
+    return planned_verdicts(first)
+
+
+def _flips(verdicts) -> str:
     """Table 1's comparisons where the BCa and the percentile interval disagree about 0."""
     flips = []
-    for verdict in _verdicts(str(s.root)).families["Table 1"]:
+    for verdict in verdicts.families["Table 1"]:
         excludes = [low > 0 or high < 0 for low, high in (verdict.ci_bca, verdict.ci_percentile)]
         if excludes[0] != excludes[1]:
             flips.append(f"{verdict.variant} − {verdict.baseline}")
-    assert flips, "no comparison of Table 1 has intervals that disagree: rewrite Try this 1"
+    if not flips:
+        return "no comparison of Table 1"
     return flips[0] if len(flips) == 1 else ", ".join(flips[:-1]) + " and " + flips[-1]
+
+
+def _interval_flips(s: Sources) -> str:
+    return _flips(_verdicts(str(s.root)))
+
+
+def _interval_flips_first_ten(s: Sources) -> str:
+    flips = _flips(_first_ten_verdicts(str(s.root)))
+    assert flips != "no comparison of Table 1", "the answer needs a flip over seeds 0-9"
+    return flips
 
 
 def _sentence(s: Sources) -> str:
@@ -143,6 +165,7 @@ QUOTES = {
     "08.margin": _margin,
     "08.margin_share": _margin_share,
     "08.interval_flips": _interval_flips,
+    "08.interval_flips_first_ten": _interval_flips_first_ten,
     "08.sentence": _sentence,
     "08.iqm_gap_largest": _iqm_gap_largest,
     "08.same_size": _same_size,
@@ -171,6 +194,7 @@ CONSTANTS = {
     "5": "5 % tests (ALPHA); Holm's second factor; 3 runs against 5 (a case of check 08.3)",
     "6": "Holm's first factor over Table 1's six comparisons; 10 runs leave the middle 6 "
     "(n − 2⌊n/4⌋, arithmetic); 6 runs (a case of check 08.2)",
+    "9": "seeds 0–9: the seeds shipped before the analysis plan (results/paper/ANALYSIS_PLAN.md)",
     "10": "with 10 runs (arithmetic on n, true for any run); 10 distinct resamples of 3 runs "
     "(C(5, 3), arithmetic); 10 unsorted runs (a case of check 08.2)",
     "8": "norm8's 8 clusters (Table 1); 8 runs (a case of check 08.2)",

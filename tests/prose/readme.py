@@ -150,7 +150,18 @@ def grid_status() -> str:
         return "None of these runs has landed yet"
     if landed == wanted:
         return f"All {wanted} of these runs have landed"
-    return f"{landed} of these {wanted} runs have landed"
+    missing = [name for name, n in planned.items() if len(shipped.get(name, [])) < n]
+    done = [name for name in planned if name not in missing]
+    if not done:
+        return f"{landed} of these {wanted} runs have landed"
+    return (
+        f"{landed} of these {wanted} runs have landed: {_and(done)} are complete, "
+        f"{_and(missing)} still to come"
+    )
+
+
+def _and(names: list[str]) -> str:
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
 
 
 def _all_beyond(task: str) -> list[tuple[str, int, float]]:
