@@ -129,7 +129,12 @@ def norm8_detectable() -> str:
     heading = "- norm8 − cl1 = "
     text = (ROOT / "results" / "paper" / "table.md").read_text().split("## Verdicts", 1)[1]
     line = next(line for line in text.splitlines() if line.startswith(heading))
-    return re.search(r"detect (±[\d.]+)", line).group(1)
+    detectable = re.search(r"detect (±[\d.]+)", line).group(1)
+    # the sentence says it is "more than the paper's 43", because norm8 spreads more than the
+    # 60.5 of seeds 0-9 that the plan assumed
+    assert float(detectable[1:]) > 43, detectable
+    assert np.std(list(run_scores("paper", "norm8").values()), ddof=1) > 60.5
+    return detectable
 
 
 PLANNED = {"cl1": 32, "norm4": 32, "norm8": 32, "rec8": 32, "cl1_3x64": 32, "norm8_3x64": 32}
@@ -346,6 +351,8 @@ CONSTANTS = {
     "279": "the paper's norm8 score (its Fig. 5, a single run)",
     "236": "the paper's cl1 score (its Fig. 5, a single run)",
     "43": "279 − 236, arithmetic on the paper's numbers",
+    "60.5": "norm8's std over seeds 0–9, from which the plan fixed the seed count "
+    "(ANALYSIS_PLAN.md); norm8_detectable asserts the shipped seeds spread more",
     "32": "the plan's seed count for the new runs (ANALYSIS_PLAN.md; PLANNED here)",
     "10": "the plan's first fresh seed and quant_width's seed count (ANALYSIS_PLAN.md)",
     "31": "the plan's last fresh seed (ANALYSIS_PLAN.md)",
