@@ -137,8 +137,9 @@ def test_a_grid_with_slots_writes_the_same_runs(grid, tmp_path):
         )
     for name in ("cl1", "norm8"):
         for seed in (0, 1):
-            again, before = load_run(run_path(tmp_path, name, seed)), load_run(
-                run_path(out, name, seed)
+            again, before = (
+                load_run(run_path(tmp_path, name, seed)),
+                load_run(run_path(out, name, seed)),
             )
             np.testing.assert_array_equal(again.scores, before.scores)
             assert again.steps == before.steps
