@@ -12,15 +12,18 @@ batched gradient step). This script measures, one after another in this process:
    seeds in groups of S, each group running until its last seed finishes;
 3. the same seeds in one task with S slots: when a seed finishes, the next takes its slot;
 
-and prints the wall time per seed-step of each, their ratios to 1, and whether 2 and 3 gave
-every seed the same scores (they must: a seed's numbers do not depend on its group). Then it
+and prints the wall time and the process's CPU time per seed-step of each, their ratios to 1,
+and whether 2 and 3 gave every seed the same scores (they must: a seed's numbers do not depend
+on its group). The CPU time counts only this process's work, so its ratios hold even when other
+processes share the cores (the wall-time ratios then mix the code with the load). Then it
 projects the wall time of ``reproduce --seeds 32`` of Table 1's seven configs on two worker
 processes from the measured rate of 3 and the shipped runs' lengths.
 
     python benchmarks/bench_grid.py [--config norm8] [--seeds 8] [--slots 4] [--steps 6000]
     python benchmarks/bench_grid.py --quick     # the same code on tiny budgets (seconds)
 
-Run it on an otherwise idle machine: another process on the same cores slows all three.
+On a shared machine read the CPU columns: other processes on the same cores slow the wall
+time of all three parts, and by different amounts when the load changes between them.
 """
 
 from __future__ import annotations
@@ -41,23 +44,31 @@ TABLE_1 = ("cl1", "quant", "modE", "rec4", "rec8", "norm4", "norm8")
 RESULTS = Path(__file__).resolve().parents[1] / "results" / "paper"
 
 
-def benchmark_rate(name: str, n_seeds: int, steps: int) -> float:
-    """ms per seed-step of ``train_many`` over a fixed budget (bench_train_many's way)."""
+def benchmark_rate(name: str, n_seeds: int, steps: int) -> tuple[float, float]:
+    """Wall and CPU ms per seed-step of ``train_many`` over a fixed budget (bench_train_many's
+    way)."""
     config = replace(PAPER_CONFIGS[name], episodes=10**9, max_steps=steps)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     train_many(config, list(range(n_seeds)), progress=False)
-    return 1e3 * (time.perf_counter() - start) / (steps * n_seeds)
+    seed_steps = steps * n_seeds
+    return (
+        1e3 * (time.perf_counter() - start) / seed_steps,
+        1e3 * (time.process_time() - cpu) / seed_steps,
+    )
 
 
 def task_rate(config, seeds: list[int], group: int, slots: int | None):
     """ms per seed-step of real grid tasks: ``seeds`` in tasks of ``group``, ``slots`` at once."""
     records, seconds = [], 0.0
+    cpu = time.process_time()
     for start in range(0, len(seeds), group):
         done, wall = _run_group(config, seeds[start : start + group], {}, slots)
         records += done
         seconds += wall
+    cpu = time.process_time() - cpu
     steps = sum(r["steps"] for r in records)
-    return 1e3 * seconds / steps, seconds, steps, {r["seed"]: r["scores"] for r in records}
+    scores = {r["seed"]: r["scores"] for r in records}
+    return 1e3 * seconds / steps, 1e3 * cpu / steps, seconds, steps, scores
 
 
 def shipped_steps_per_run() -> float | None:
@@ -91,27 +102,49 @@ def main() -> None:
         + f", S = {args.slots}; benchmark {steps} steps a seed\n"
     )
 
-    bench = benchmark_rate(args.config, args.slots, steps)
-    rows = [(f"benchmark: train_many, S = {args.slots}, {steps} steps", bench, None, None)]
-    grouped, grouped_s, grouped_steps, grouped_scores = task_rate(config, seeds, args.slots, None)
-    rows.append((f"real tasks: groups of {args.slots}", grouped, grouped_s, grouped_steps))
-    slotted, slotted_s, slotted_steps, slotted_scores = task_rate(
+    bench, bench_cpu = benchmark_rate(args.config, args.slots, steps)
+    rows = [
+        (f"benchmark: train_many, S = {args.slots}, {steps} steps", bench, bench_cpu, None, None)
+    ]
+    grouped, grouped_cpu, grouped_s, grouped_steps, grouped_scores = task_rate(
+        config, seeds, args.slots, None
+    )
+    rows.append(
+        (f"real tasks: groups of {args.slots}", grouped, grouped_cpu, grouped_s, grouped_steps)
+    )
+    slotted, slotted_cpu, slotted_s, slotted_steps, slotted_scores = task_rate(
         config, seeds, args.seeds, args.slots
     )
     rows.append(
-        (f"real task: {args.seeds} seeds, {args.slots} slots", slotted, slotted_s, slotted_steps)
+        (
+            f"real task: {args.seeds} seeds, {args.slots} slots",
+            slotted,
+            slotted_cpu,
+            slotted_s,
+            slotted_steps,
+        )
     )
 
     print(
-        f"{'run':44s} {'ms / seed-step':>15s} {'x benchmark':>12s} {'wall s':>8s} {'M steps':>8s}"
+        f"{'run':40s} {'wall ms/step':>12s} {'x bench':>8s} {'CPU ms/step':>12s} {'x bench':>8s}"
+        f" {'wall s':>7s} {'M steps':>8s}"
     )
-    for label, rate, seconds, n_steps in rows:
-        wall = "" if seconds is None else f"{seconds:8.0f}"
+    for label, rate, cpu_rate, seconds, n_steps in rows:
+        wall = "" if seconds is None else f"{seconds:7.0f}"
         million = "" if n_steps is None else f"{n_steps / 1e6:8.2f}"
-        print(f"{label:44s} {rate:15.3f} {rate / bench:11.2f}x {wall:>8s} {million:>8s}")
+        print(
+            f"{label:40s} {rate:12.3f} {rate / bench:7.2f}x {cpu_rate:12.3f}"
+            f" {cpu_rate / bench_cpu:7.2f}x {wall:>7s} {million:>8s}"
+        )
+    print(
+        "(ms/step: per seed-step; CPU: this process's CPU time, which other processes do not move)"
+    )
     same = grouped_scores == slotted_scores
     print(f"\nslots gave every seed the same scores as groups: {same}")
-    print(f"slots vs groups: {grouped / slotted:.2f}x faster per seed-step")
+    print(
+        f"slots / groups, time per seed-step: wall {slotted / grouped:.2f}, "
+        f"CPU {slotted_cpu / grouped_cpu:.2f} (below 1: slots are faster)"
+    )
 
     per_run = shipped_steps_per_run()
     if per_run is not None and not args.quick:
@@ -120,7 +153,7 @@ def main() -> None:
         print(
             f"\nreproduce --seeds 32 of Table 1 ({len(TABLE_1)} configs, {per_run / 1e3:.0f} k "
             f"steps a run on average in results/paper): {seed_steps / 1e6:.0f} M seed-steps; at "
-            f"{slotted:.3f} ms per seed-step on each of 2 workers ≈ {hours:.1f} h"
+            f"{slotted:.3f} ms per seed-step (wall) on each of 2 workers ≈ {hours:.1f} h"
         )
     if not same:
         raise SystemExit("slots changed a seed's scores")
