@@ -16,9 +16,12 @@ states on a coarse grid (ties between centres, equal weights, ties in the larges
 runs of one repeated state and current states equal to a stored state (zero distances), huge
 and tiny magnitudes, batch sizes from 1 to larger than a cluster, samples before every cluster
 is open, current states given as lists, float32 and float64 arrays, and invalid requests.
-The public weight and share functions, and the other memories (which share the batch gathering
-and the batch-size check), have digests of their own; a memory copied or pickled halfway must
-continue the stream unchanged.
+The other memories (which share the batch gathering and the batch-size check) have a digest of
+their own; a memory copied or pickled halfway must continue the stream unchanged. The public
+weight and share functions are compared in the same run with the numpy formulas they replaced
+(:func:`reference_normalised` and the two below): a stored digest of them held on one processor
+and not on another (on huge and tiny magnitudes, numpy's float sums on an AVX-512 and an AVX2
+machine gave different bits for the old code too), so that check is made machine-free.
 """
 
 from __future__ import annotations
@@ -154,21 +157,53 @@ def case_digest(k: int, weighting: str, scaling: str, distance_on: str) -> str:
     return digest.hexdigest()[:24]
 
 
-def helpers_digest() -> str:
-    """The public weight and share functions on random, tied and zero inputs."""
+def reference_normalised(d: np.ndarray) -> np.ndarray:
+    """normalised_weights as numpy computed it before it ran on Python lists (433360d)."""
+    k = d.size
+    total = d.sum()
+    if k == 1 or total == 0.0:
+        return np.full(k, 1.0 / k)
+    if not np.isfinite(total):
+        d = d / d.max()
+        total = d.sum()
+    return (total - d) / ((k - 1) * total)
+
+
+def reference_reciprocal(d: np.ndarray) -> np.ndarray:
+    """reciprocal_weights as numpy computed it before (433360d)."""
+    nearest = d.min()
+    if nearest == 0.0:
+        zero = d == 0.0
+        return zero / zero.sum()
+    closeness = nearest / d
+    return closeness / closeness.sum()
+
+
+def reference_shares(weights: np.ndarray, total: int) -> np.ndarray:
+    """largest_remainder_shares as numpy computed it before (433360d)."""
+    w = weights / weights.sum()
+    raw = w * total
+    shares = raw.astype(np.int64)
+    left_over = int(total - shares.sum())
+    if left_over > 0:
+        order = np.argsort(-(raw - shares), kind="stable")
+        shares[order[:left_over]] += 1
+    return shares
+
+
+def helper_cases():
+    """Random, tied, zero, huge and tiny distances: (k,) float64 arrays."""
     rng = np.random.default_rng(7)
-    digest = hashlib.sha256()
     for _ in range(400):
         k = int(rng.integers(1, 20))
         distances = rng.choice([0.0, 0.5, 1.0, 2.0, 3.7], size=k) * 10.0 ** rng.integers(-5, 5)
         if rng.random() < 0.5:
             distances = rng.random(k) * 10.0 ** rng.integers(-300, 300)
-        for function in (normalised_weights, reciprocal_weights):
-            weights = function(distances)
-            _feed(digest, weights)
-            for total in (0, 1, 7, 64, 200):
-                _feed(digest, largest_remainder_shares(weights, total))
-    return digest.hexdigest()[:24]
+        yield distances
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
 
 
 def other_memories_digest() -> str:
@@ -263,7 +298,6 @@ GOLDEN: dict[str, str] = {
     "16-reciprocal-standardised-transition": "fad88db56e5bdecf2aef1942",
     "16-reciprocal-standardised-state": "6aece27257d6599ec1910239",
 }
-GOLDEN_HELPERS = "40a5596396bb97a7dcb9d3e5"
 GOLDEN_OTHER_MEMORIES = "ae0190c7f846b77a8792d6e4"
 
 
@@ -286,8 +320,15 @@ def test_a_copied_memory_continues_the_same_stream(copier, k, weighting):
     assert stream_digest(*case, seed=0, copier=copier) == expected
 
 
-def test_weight_and_share_helpers_are_bitwise_unchanged():
-    assert helpers_digest() == GOLDEN_HELPERS
+def test_weight_and_share_helpers_are_bitwise_the_numpy_formulas():
+    pairs = ((normalised_weights, reference_normalised), (reciprocal_weights, reference_reciprocal))
+    for distances in helper_cases():
+        for function, reference in pairs:
+            weights, expected = function(distances), reference(distances)
+            assert _same_bits(weights, expected), (function.__name__, distances)
+            for total in (0, 1, 7, 64, 200):
+                shares = largest_remainder_shares(weights, total)
+                assert _same_bits(shares, reference_shares(expected, total)), (weights, total)
 
 
 def test_the_other_memories_batches_are_bitwise_unchanged():
@@ -299,5 +340,4 @@ if __name__ == "__main__":
     for case in CASES:
         print(f'    "{"-".join(map(str, case))}": "{case_digest(*case)}",')
     print("}")
-    print(f'GOLDEN_HELPERS = "{helpers_digest()}"')
     print(f'GOLDEN_OTHER_MEMORIES = "{other_memories_digest()}"')
