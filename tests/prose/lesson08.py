@@ -28,13 +28,23 @@ def _scores(s: Sources, name: str) -> np.ndarray:
 
 
 @cache
-def _verdicts(root: str):
+def _seed_scores(root: str) -> dict[str, dict[int, float]]:
     from dqn_lessons.experiments import load_results
-    from dqn_lessons.verdicts import planned_verdicts, seed_scores_of
+    from dqn_lessons.verdicts import seed_scores_of
 
-    # the lesson's own call (cell dd6a0db9): N_RESAMPLES = 10_000, BOOTSTRAP_SEED = 0
-    results = load_results(f"{root}/results/paper")
-    return planned_verdicts(seed_scores_of(results), n_resamples=10_000, seed=0)
+    return seed_scores_of(load_results(f"{root}/results/paper"))
+
+
+@cache
+def _verdicts(root: str, below: int | None = None):
+    """The lesson's verdicts (cell dd6a0db9: N_RESAMPLES = 10_000, BOOTSTRAP_SEED = 0), over
+    every shipped seed or, with ``below``, over the seeds under it (Try this 1 asks for 10)."""
+    from dqn_lessons.verdicts import planned_verdicts
+
+    scores = _seed_scores(root)
+    if below is not None:
+        scores = {name: {k: v for k, v in s.items() if k < below} for name, s in scores.items()}
+    return planned_verdicts(scores, n_resamples=10_000, seed=0)
 
 
 def _margin(_s: Sources) -> str:
@@ -50,17 +60,6 @@ def _margin_share(s: Sources) -> str:
     paper_gain = PAPER_REPORTED["fig5"]["norm8"] - PAPER_REPORTED["fig5"]["cl1"]
     assert TABLE1_MARGIN < paper_gain / 2, "the prose says: under half the paper's gain of 43"
     return f"{100 * TABLE1_MARGIN / _scores(s, 'cl1').mean():.0f} %"
-
-
-@cache
-def _first_ten_verdicts(root: str):
-    """The verdicts over seeds 0-9 of every configuration (Try this 1's second question)."""
-    from dqn_lessons.experiments import load_results
-    from dqn_lessons.verdicts import planned_verdicts, seed_scores_of
-
-    scores = seed_scores_of(load_results(f"{root}/results/paper"))
-    first = {name: {k: v for k, v in seeds.items() if k < 10} for name, seeds in scores.items()}
-    return planned_verdicts(first)
 
 
 def _flips(verdicts) -> str:
@@ -80,7 +79,7 @@ def _interval_flips(s: Sources) -> str:
 
 
 def _interval_flips_first_ten(s: Sources) -> str:
-    flips = _flips(_first_ten_verdicts(str(s.root)))
+    flips = _flips(_verdicts(str(s.root), below=10))
     assert flips != "no comparison of Table 1", "the answer needs a flip over seeds 0-9"
     return flips
 

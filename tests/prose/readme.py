@@ -131,9 +131,12 @@ def norm8_detectable() -> str:
     line = next(line for line in text.splitlines() if line.startswith(heading))
     detectable = re.search(r"detect (±[\d.]+)", line).group(1)
     # the sentence says it is "more than the paper's 43", because norm8 spreads more than the
-    # 60.5 of seeds 0-9 that the plan assumed
+    # 60.5 of its seeds 0-9, from which the plan fixed the seed count
     assert float(detectable[1:]) > 43, detectable
-    assert np.std(list(run_scores("paper", "norm8").values()), ddof=1) > 60.5
+    norm8 = run_scores("paper", "norm8")
+    first_ten = np.std([score for seed, score in norm8.items() if seed < 10], ddof=1)
+    assert f"{first_ten:.1f}" == "60.5", first_ten
+    assert np.std(list(norm8.values()), ddof=1) > first_ten
     return detectable
 
 
@@ -352,7 +355,7 @@ CONSTANTS = {
     "236": "the paper's cl1 score (its Fig. 5, a single run)",
     "43": "279 − 236, arithmetic on the paper's numbers",
     "60.5": "norm8's std over seeds 0–9, from which the plan fixed the seed count "
-    "(ANALYSIS_PLAN.md); norm8_detectable asserts the shipped seeds spread more",
+    "(ANALYSIS_PLAN.md); norm8_detectable recomputes it and asserts all seeds spread more",
     "32": "the plan's seed count for the new runs (ANALYSIS_PLAN.md; PLANNED here)",
     "10": "the plan's first fresh seed and quant_width's seed count (ANALYSIS_PLAN.md)",
     "31": "the plan's last fresh seed (ANALYSIS_PLAN.md)",
