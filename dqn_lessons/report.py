@@ -182,7 +182,8 @@ def verdict_lines(results: Results) -> list[str]:
     }
     fresh = planned_verdicts(fresh_scores, families=PAPER_FAMILIES[:1], fresh_only=True)
     if fresh.families:
-        lines += [f"**Table 1 on the fresh seeds alone ({FRESH_SEEDS_FROM} on)**", ""]
+        summary = family_summary(fresh.families["Table 1"])
+        lines += [f"**Table 1 on the fresh seeds alone ({FRESH_SEEDS_FROM} on)** — {summary}", ""]
         for verdict in fresh.families["Table 1"]:
             full = decided.of(verdict.variant, verdict.baseline)
             agrees = "" if full is None or full.outcome == verdict.outcome else " — DIFFERS"

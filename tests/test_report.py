@@ -101,3 +101,23 @@ def test_collapsed_intervals_are_explained(tmp_path):
     table = write_report(results, tmp_path)
     assert f"1.00 [1.00, 1.00] {COLLAPSED}" in table
     assert "collapsed to a point" in table and "not certainty" in table
+
+
+def test_every_verdict_family_heading_summarises_its_lines(rebuilt):
+    """Each family in the Verdicts section (the fresh-seed check included) opens with a summary
+    naming every variant under the outcome its own line gives."""
+    section = rebuilt.split("## Verdicts", 1)[1]
+    families = re.findall(r"^\*\*(?!Interim)(.+?)\*\*(.*)\n\n((?:- .*\n)+)", section, re.M)
+    assert len(families) >= 7, [name for name, *_ in families]
+    for name, summary, body in families:
+        assert summary.startswith(" — "), f"{name!r} has no summary: {summary!r}"
+        named = {}
+        for part in summary[3:].split("; "):
+            outcome, variants = part.split(": ")
+            named.update(dict.fromkeys(variants.split(", "), outcome))
+        for line in body.splitlines():
+            variant, baseline = re.match(r"- (\S+) − (\S+) = ", line).groups()
+            outcome = re.search(r"→ (better|worse|no better|cannot tell)", line).group(1)
+            key = variant if variant in named else f"{variant} vs {baseline}"
+            assert named.pop(key) == outcome, (name, line)
+        assert not named, f"{name!r} summarises comparisons it does not list: {named}"
