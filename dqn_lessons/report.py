@@ -184,9 +184,23 @@ def verdict_lines(results: Results) -> list[str]:
     if fresh.families:
         summary = family_summary(fresh.families["Table 1"])
         lines += [f"**Table 1 on the fresh seeds alone ({FRESH_SEEDS_FROM} on)** — {summary}", ""]
+        differing = []
         for verdict in fresh.families["Table 1"]:
             full = decided.of(verdict.variant, verdict.baseline)
-            agrees = "" if full is None or full.outcome == verdict.outcome else " — DIFFERS"
-            lines.append(f"- {verdict.sentence()}{agrees}")
+            agrees = full is None or full.outcome == verdict.outcome
+            if not agrees:
+                differing.append(
+                    f"{verdict.variant} − {verdict.baseline} ({full.label()} on all seeds, "
+                    f"{verdict.label()} on the fresh ones)"
+                )
+            lines.append(f"- {verdict.sentence()}{'' if agrees else ' — DIFFERS'}")
         lines.append("")
+        # The plan: a verdict that differs between the two is reported as depending on the
+        # seen seeds (0 to FRESH_SEEDS_FROM - 1), not as a finding.
+        depends = (
+            ", ".join(differing)
+            if differing
+            else "none: each fresh-seed verdict is the all-seeds one"
+        )
+        lines += [f"**Depends on the seen seeds** — {depends}", ""]
     return lines

@@ -121,3 +121,16 @@ def test_every_verdict_family_heading_summarises_its_lines(rebuilt):
             key = variant if variant in named else f"{variant} vs {baseline}"
             assert named.pop(key) == outcome, (name, line)
         assert not named, f"{name!r} summarises comparisons it does not list: {named}"
+
+
+def test_verdicts_that_depend_on_the_seen_seeds_are_named(rebuilt):
+    """The plan reports a Table 1 verdict that differs between all seeds and the fresh seeds
+    alone as depending on the seen seeds: the report's line names exactly the lines marked
+    DIFFERS."""
+    section = rebuilt.split("**Table 1 on the fresh seeds alone", 1)[1]
+    differs = re.findall(r"^- (\S+ − \S+) = .* — DIFFERS$", section, re.M)
+    depends = re.search(r"^\*\*Depends on the seen seeds\*\* — (.*)$", section, re.M).group(1)
+    if differs:
+        assert re.findall(r"(\S+ − \S+) \(", depends) == differs
+    else:
+        assert depends.startswith("none")
