@@ -18,6 +18,7 @@ from .verdicts import (
     FRESH_SEEDS_FROM,
     PAPER_FAMILIES,
     family_summary,
+    fresh_seed_check,
     planned_verdicts,
     seed_scores_of,
 )
@@ -175,32 +176,23 @@ def verdict_lines(results: Results) -> list[str]:
         lines += [f"**{family}** — {family_summary(verdicts)}", ""]
         lines += [f"- {verdict.sentence()}" for verdict in verdicts]
         lines.append("")
-    fresh_scores = {
-        name: by_seed
-        for name, by_seed in seed_scores.items()
-        if sum(seed >= FRESH_SEEDS_FROM for seed in by_seed) >= 2
-    }
-    fresh = planned_verdicts(fresh_scores, families=PAPER_FAMILIES[:1], fresh_only=True)
-    if fresh.families:
-        summary = family_summary(fresh.families["Table 1"])
+    checks = fresh_seed_check(seed_scores, decided)
+    if checks:
+        summary = family_summary([check.fresh for check in checks])
         lines += [f"**Table 1 on the fresh seeds alone ({FRESH_SEEDS_FROM} on)** — {summary}", ""]
-        differing = []
-        for verdict in fresh.families["Table 1"]:
-            full = decided.of(verdict.variant, verdict.baseline)
-            agrees = full is None or full.outcome == verdict.outcome
-            if not agrees:
-                differing.append(
-                    f"{verdict.variant} − {verdict.baseline} ({full.label()} on all seeds, "
-                    f"{verdict.label()} on the fresh ones)"
-                )
-            lines.append(f"- {verdict.sentence()}{'' if agrees else ' — DIFFERS'}")
+        for check in checks:
+            mark = " — DIFFERS" if check.depends_on_seen_seeds else ""
+            lines.append(f"- {check.fresh.sentence()}{mark}")
         lines.append("")
-        # The plan: a verdict that differs between the two is reported as depending on the
-        # seen seeds (0 to FRESH_SEEDS_FROM - 1), not as a finding.
-        depends = (
-            ", ".join(differing)
-            if differing
-            else "none: each fresh-seed verdict is the all-seeds one"
+        depends = ", ".join(
+            f"{c.fresh.variant} − {c.fresh.baseline} ({c.full.label()} on all seeds, "
+            f"{c.fresh.label()} on the fresh ones)"
+            for c in checks
+            if c.depends_on_seen_seeds
         )
-        lines += [f"**Depends on the seen seeds** — {depends}", ""]
+        lines += [
+            "**Depends on the seen seeds** — "
+            + (depends or "none: each fresh-seed verdict is the all-seeds one"),
+            "",
+        ]
     return lines

@@ -59,6 +59,8 @@ __all__ = [
     "FOLLOW_UP_FAMILY",
     "format_p",
     "Family",
+    "FreshCheck",
+    "FRESH_SEEDS_FROM",
     "PAPER_FAMILIES",
     "TABLE1_MARGIN",
     "TASK_FAMILIES",
@@ -68,6 +70,7 @@ __all__ = [
     "decide_pairs",
     "detectable_difference",
     "family_summary",
+    "fresh_seed_check",
     "holm",
     "permutation_p_value",
     "planned_verdicts",
@@ -561,6 +564,57 @@ def planned_verdicts(
             )
             index.update({(v.variant, v.baseline): v for v in decided[family.name]})
     return Verdicts(index, families=decided)
+
+
+@dataclass(frozen=True)
+class FreshCheck:
+    """One Table 1 comparison decided on the fresh seeds alone, beside its all-seeds verdict."""
+
+    fresh: Verdict
+    full: Verdict | None
+
+    @property
+    def depends_on_seen_seeds(self) -> bool:
+        """True when the two verdicts differ: the plan then reports the comparison as resting
+        on the seeds it had seen (0 to ``FRESH_SEEDS_FROM - 1``), not as a finding."""
+        return self.full is not None and self.full.outcome != self.fresh.outcome
+
+
+def fresh_seed_check(
+    run_scores: Mapping[str, Mapping[int, float]],
+    decided: Verdicts,
+    seed: int = 0,
+    n_resamples: int = 10_000,
+) -> list[FreshCheck]:
+    """The analysis plan's check of its interim look: Table 1's family decided on the seeds
+    from :data:`FRESH_SEEDS_FROM` on, each beside its verdict in ``decided`` (all seeds).
+
+    Configurations with fewer than two fresh seeds are left out; ``[]`` when no pair of
+    Table 1 has them (e.g. the quick grid's few seeds).
+
+    >>> scores = {"cl1": {k: 200.0 + k % 5 for k in range(14)},
+    ...           "norm4": {k: (260.0 if k < 10 else 200.0) + k % 5 for k in range(14)}}
+    >>> decided = planned_verdicts(scores, families=PAPER_FAMILIES[:1], n_resamples=200)
+    >>> [(c.full.outcome, c.fresh.outcome, c.depends_on_seen_seeds)
+    ...  for c in fresh_seed_check(scores, decided, n_resamples=200)]
+    [('better', 'no better', True)]
+    """
+    fresh_scores = {
+        name: by_seed
+        for name, by_seed in run_scores.items()
+        if sum(k >= FRESH_SEEDS_FROM for k in by_seed) >= 2
+    }
+    fresh = planned_verdicts(
+        fresh_scores,
+        families=PAPER_FAMILIES[:1],
+        fresh_only=True,
+        seed=seed,
+        n_resamples=n_resamples,
+    )
+    return [
+        FreshCheck(verdict, decided.of(verdict.variant, verdict.baseline))
+        for verdict in fresh.families.get("Table 1", [])
+    ]
 
 
 def seed_scores_of(results) -> dict[str, dict[int, float]]:
