@@ -125,11 +125,15 @@ def widget_seconds() -> str:
     return f"{min(seconds):.2f}–{max(seconds):.2f} s"
 
 
-def norm8_detectable() -> str:
-    heading = "- norm8 − cl1 = "
+def _detectable(heading: str) -> str:
+    """The difference a comparison's seeds detect with 80 % power (its line in table.md)."""
     text = (ROOT / "results" / "paper" / "table.md").read_text().split("## Verdicts", 1)[1]
     line = next(line for line in text.splitlines() if line.startswith(heading))
-    detectable = re.search(r"detect (±[\d.]+)", line).group(1)
+    return re.search(r"detect (±[\d.]+)", line).group(1)
+
+
+def norm8_detectable() -> str:
+    detectable = _detectable("- norm8 − cl1 = ")
     # the sentence says it is "more than the paper's 43", because norm8 spreads more than the
     # 60.5 of its seeds 0-9, from which the plan fixed the seed count
     assert float(detectable[1:]) > 43, detectable
@@ -312,6 +316,18 @@ def mountaincar_span(feature: int, digits: int) -> str:
     return f"{float(space.high[feature] - space.low[feature]):.{digits}f}"
 
 
+COLLAPSED_BELOW = 50.0
+"""A CartPole run whose mean scored episode lasts fewer steps than this has collapsed (a random
+policy lasts about 22; every 2 × 64 Table 1 run of cl1 and norm4 is above 150)."""
+
+
+def collapsed(config: str) -> str:
+    """How many of the config's shipped runs collapsed (run score below COLLAPSED_BELOW)."""
+    scores = run_scores("paper", config).values()
+    n = sum(score < COLLAPSED_BELOW for score in scores)
+    return f"{'none' if n == 0 else n} of {len(scores)}"
+
+
 QUOTES = {
     "readme.widget_seconds": widget_seconds,
     "readme.table1_seeds": table1_seeds,
@@ -325,6 +341,10 @@ QUOTES = {
         f"{len(results('paper')['norm8'])} and {len(results('paper')['cl1'])}"
     ),
     "readme.grid_status": grid_status,
+    "readme.collapsed_norm8_3x64": lambda: collapsed("norm8_3x64"),
+    "readme.collapsed_cl1_3x64": lambda: collapsed("cl1_3x64"),
+    "readme.collapsed_cl1": lambda: collapsed("cl1"),
+    "readme.norm8_3x64_detectable": lambda: _detectable("- norm8_3x64 − cl1_3x64 = "),
     "readme.acrobot_range": acrobot_range,
     "readme.mountaincar_flag": mountaincar_flag,
     "readme.mountaincar_best": mountaincar_best,
@@ -370,6 +390,7 @@ CONSTANTS = {
     "200": "MountainCar's 200-step limit and LunarLander's solved threshold (gymnasium)",
     "000": "100 000 steps, LunarLander's budget (zoo_config)",
     "6.3": "the Zoo's LunarLander learning rate 6.3e-4 (ZOO_HYPERPARAMETERS)",
+    "50": "the bound of a collapsed run, COLLAPSED_BELOW (a definition)",
 }
 
 
