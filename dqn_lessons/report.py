@@ -54,9 +54,11 @@ def write_report(results: Results, out_dir: str | os.PathLike, baseline: str = "
         run.config.scores_by_length for runs in results.values() for run in runs
     ):
         from .config import SLOW_PER_CONFIGS
-        from .tasks import write_follow_up_report, write_tasks_report
+        from .tasks import FOLLOW_UP_CONFIGS, write_follow_up_report, write_tasks_report
 
-        if set(results) <= set(SLOW_PER_CONFIGS):  # lesson 11's learning-rate follow-up
+        names = set(results)
+        if names & set(SLOW_PER_CONFIGS) and names <= set(FOLLOW_UP_CONFIGS):
+            # lesson 11's learning-rate follow-up (alone, or with the grid's two on fresh seeds)
             return write_follow_up_report(results, out_dir)
         from .plots.tasks import plot_task_summary
 

@@ -36,9 +36,16 @@ from .envs import make_env
 from .seeding import as_generator, child_seed
 from .stats import COLLAPSED, COLLAPSED_NOTE, Row, format_table, summarise
 from .validation import check_int
-from .verdicts import TASK_FAMILIES, family_summary, planned_verdicts, seed_scores_of
+from .verdicts import (
+    FOLLOW_UP_FAMILY,
+    TASK_FAMILIES,
+    family_summary,
+    planned_verdicts,
+    seed_scores_of,
+)
 
 __all__ = [
+    "FOLLOW_UP_CONFIGS",
     "TASKS",
     "Task",
     "normalise",
@@ -255,37 +262,89 @@ def task_verdict_lines(results, follow_up=None) -> list[str]:
     return lines
 
 
+FOLLOW_UP_CONFIGS = ("lunarlander_uniform", "lunarlander_per", *SLOW_PER_CONFIGS)
+"""The configs of the follow-up's four comparisons (:data:`~dqn_lessons.verdicts.FOLLOW_UP_FAMILY`):
+the grid's two LunarLander memories at the Zoo's rate and the two at a quarter of it."""
+
+
+def _seed_range(results) -> str:
+    """The runs' seeds as ``"seeds 10–19"`` (a range) or ``"seeds 0, 2, 5"``."""
+    seeds = sorted({run.seed for runs in results.values() for run in runs})
+    if seeds and seeds == list(range(seeds[0], seeds[-1] + 1)) and len(seeds) > 2:
+        return f"seeds {seeds[0]}–{seeds[-1]}"
+    return "seeds " + ", ".join(map(str, seeds))
+
+
 def write_follow_up_report(results, out_dir: str | os.PathLike) -> str:
-    """Write ``table.md`` for runs of :data:`~dqn_lessons.config.SLOW_PER_CONFIGS` (the
-    learning-rate follow-up) to ``out_dir`` and return it: one table, against
-    ``lunarlander_uniform_lr4`` (the same rate) when it has runs. Lesson 10 sets these runs
-    beside the grid's, against the grid's uniform memory.
+    """Write ``table.md`` for the learning-rate follow-up's runs to ``out_dir`` and return it.
+
+    Runs of :data:`~dqn_lessons.config.SLOW_PER_CONFIGS` alone (``results/slow_per``) get one
+    table against ``lunarlander_uniform_lr4`` (the same rate) when it has runs; lesson 11 sets
+    them beside the grid's, against the grid's uniform memory. A folder that also holds the
+    grid's two configs (:data:`FOLLOW_UP_CONFIGS`, ``results/slow_per_fresh``: all four on
+    fresh seeds) gets one table against ``lunarlander_uniform`` and the verdicts of
+    :data:`~dqn_lessons.verdicts.FOLLOW_UP_FAMILY` over its runs.
 
     Raises:
-        ValueError: if a config is not one of the follow-up's.
+        ValueError: if a config is not one of :data:`FOLLOW_UP_CONFIGS`, or none is one of
+            ``SLOW_PER_CONFIGS``.
     """
     out_dir = Path(out_dir)
-    unknown = sorted(set(results) - set(SLOW_PER_CONFIGS))
+    unknown = sorted(set(results) - set(FOLLOW_UP_CONFIGS))
     if unknown:
+        raise ValueError(f"results must hold only configs of {FOLLOW_UP_CONFIGS}, got {unknown}")
+    if not set(results) & set(SLOW_PER_CONFIGS):
         raise ValueError(
-            f"results must hold only configs of {tuple(SLOW_PER_CONFIGS)}, got {unknown}"
+            f"results must hold runs of one of {tuple(SLOW_PER_CONFIGS)}, got {sorted(results)}"
         )
     scores = results.scores()
-    order = [name for name in SLOW_PER_CONFIGS if name in scores]
-    baseline = "lunarlander_uniform_lr4" if "lunarlander_uniform_lr4" in scores else None
-    rows = summarise({name: scores[name] for name in order}, baseline=baseline)
+    config = next(iter(SLOW_PER_CONFIGS.values()))  # both differ only in the memory
+    task = config.name.partition("_")[0]
     runs = sum(len(r) for r in results.values())
     steps = sum(run.steps for rs in results.values() for run in rs)
-    config = next(iter(SLOW_PER_CONFIGS.values()))  # both differ only in the memory
+    if set(results) <= set(SLOW_PER_CONFIGS):
+        order = [name for name in SLOW_PER_CONFIGS if name in scores]
+        baseline = "lunarlander_uniform_lr4" if "lunarlander_uniform_lr4" in scores else None
+        rows = summarise({name: scores[name] for name in order}, baseline=baseline)
+        lines = [
+            f"# Lesson 11's follow-up: {runs} runs ({steps:,} environment steps)",
+            "",
+            f"{config.env_id} with the grid's settings ({ZOO_SOURCE}) except the learning "
+            f"rate: {config.learning_rate:g}, the Zoo's divided by {SLOW_PER_FACTOR}, as Schaul "
+            "et al. (2016) lower it for prioritized replay. The same seeds as results/beyond. "
+            "Run score = mean return of the run's last 100 episodes; 95 % bootstrap CIs over "
+            "seeds (BCa); P(better) against the uniform memory at the same rate.",
+            "",
+            *_task_section(task, rows),
+        ]
+        return _write_table(lines, out_dir)
+    order = [name for name in FOLLOW_UP_CONFIGS if name in scores]
+    baseline = "lunarlander_uniform" if "lunarlander_uniform" in scores else None
+    rows = summarise({name: scores[name] for name in order}, baseline=baseline)
+    decided = planned_verdicts(seed_scores_of(results), families=[FOLLOW_UP_FAMILY])
+    verdicts = decided.families.get(FOLLOW_UP_FAMILY.name, [])
     lines = [
-        f"# Lesson 11's follow-up: {runs} runs ({steps:,} environment steps)",
+        f"# Lesson 11's follow-up on {_seed_range(results)}: {runs} runs ({steps:,} "
+        "environment steps)",
         "",
-        f"{config.env_id} with the grid's settings ({ZOO_SOURCE}) except the learning rate: "
-        f"{config.learning_rate:g}, the Zoo's divided by {SLOW_PER_FACTOR}, as Schaul et al. (2016) lower it "
-        "for prioritized replay. The same seeds as results/beyond. Run score = mean return of "
-        "the run's last 100 episodes; 95 % bootstrap CIs over seeds (BCa); P(better) against "
-        "the uniform memory at the same rate.",
+        f"{config.env_id} with the grid's settings ({ZOO_SOURCE}): the grid's uniform and "
+        f"prioritized replay at the Zoo's learning rate, and both at {config.learning_rate:g}, "
+        f"the Zoo's divided by {SLOW_PER_FACTOR}, as Schaul et al. (2016) lower it for "
+        "prioritized replay. Run score = mean return of the run's last 100 episodes; 95 % "
+        "bootstrap CIs over seeds (BCa); P(better) against the uniform memory at the Zoo's rate.",
         "",
-        *_task_section(config.name.partition("_")[0], rows),
+        *_task_section(task, rows),
+        "## Verdicts",
+        "",
+        "By the one rule of `dqn_lessons/verdicts.py`: a two-sided permutation test of the "
+        "difference in means, Holm's correction over the family's comparisons present "
+        "(α = 0.05).",
+        "",
     ]
+    if verdicts:
+        lines += [f"**{FOLLOW_UP_FAMILY.name}** — {family_summary(verdicts)}", ""]
+        lines += [f"- {verdict.sentence()}" for verdict in verdicts]
+        lines.append("")
+    else:
+        lines += ["No comparison of the family has runs on both sides.", ""]
     return _write_table(lines, out_dir)

@@ -128,4 +128,44 @@ def test_the_follow_up_report_compares_with_uniform_at_the_same_rate(tmp_path):
     assert "mean − lunarlander_uniform_lr4" in text
     assert (tmp_path / "table.md").read_text() == text
     with pytest.raises(ValueError, match="only configs of"):
+        write_follow_up_report({"lunarlander_quant": []}, tmp_path)
+    with pytest.raises(ValueError, match="runs of one of"):
         write_follow_up_report({"lunarlander_per": []}, tmp_path)
+
+
+def test_the_fresh_follow_up_report_sets_all_four_against_the_zoo_rate_with_verdicts(tmp_path):
+    from dqn_lessons.config import BEYOND_CARTPOLE_CONFIGS, SLOW_PER_CONFIGS
+    from dqn_lessons.experiments import Results, Run
+    from dqn_lessons.report import write_report
+    from dqn_lessons.verdicts import FOLLOW_UP_FAMILY, planned_verdicts, seed_scores_of
+
+    configs = {**BEYOND_CARTPOLE_CONFIGS, **SLOW_PER_CONFIGS}
+
+    def runs(name, values):
+        return [
+            Run(name, seed, configs[name], np.array([v]), np.array([0.1]), np.array([1.0]),
+                1000, 1.0, 0, 0, True)
+            for seed, v in enumerate(values, start=10)
+        ]  # fmt: skip
+
+    results = Results()
+    values = {
+        "lunarlander_uniform": [100.0, 110.0, 90.0, 105.0, 95.0],
+        "lunarlander_per": [-300.0, -250.0, -280.0, -260.0, -240.0],
+        "lunarlander_uniform_lr4": [60.0, 70.0, 80.0, 65.0, 75.0],
+        "lunarlander_per_lr4": [130.0, 140.0, 120.0, 135.0, 125.0],
+    }
+    for name, scores in values.items():
+        results[name] = runs(name, scores)
+    text = write_report(results, tmp_path)  # dispatches on the four names
+    assert text.startswith("# Lesson 11's follow-up on seeds 10–14: 20 runs")
+    assert "mean − lunarlander_uniform [95 % CI]" in text
+    table = [line for line in text.splitlines() if line.startswith("| lunarlander")]
+    assert [line.split(" | ")[0] for line in table] == [f"| {name}" for name in values]
+    decided = planned_verdicts(seed_scores_of(results), families=[FOLLOW_UP_FAMILY])
+    sentences = [v.sentence() for v in decided.families[FOLLOW_UP_FAMILY.name]]
+    assert len(sentences) == 4
+    for sentence in sentences:  # every verdict printed is the one function's
+        assert f"- {sentence}" in text
+    assert "lunarlander_per_lr4 − lunarlander_per = +396.0" in text
+    assert (tmp_path / "table.md").read_text() == text
