@@ -6,7 +6,8 @@ reports print, so no prose hard-codes a verdict:
 
 - :func:`paper_claims` / :func:`format_claims`: the paper's four claims (lesson 08), each
   :data:`HOLDS`, :data:`DOES_NOT_HOLD`, :data:`CANNOT_TELL` or :data:`NOT_TESTED`;
-- :func:`step_size_reading`: what lesson 10's learning-rate follow-up (:data:`FOLLOW_UP`) says.
+- :func:`step_size_reading`: what lesson 10's learning-rate follow-up (:data:`FOLLOW_UP`) says,
+  and :func:`fresh_follow_up_reading`: what its test on fresh seeds says.
 
 The figures' modules re-export them under their old homes (``plots.reproduction``,
 ``plots.lesson10``).
@@ -34,6 +35,7 @@ __all__ = [
     "NOT_TESTED",
     "Claim",
     "format_claims",
+    "fresh_follow_up_reading",
     "paper_claims",
     "step_size_reading",
 ]
@@ -198,7 +200,9 @@ FOLLOW_UP = {
 """The learning-rate follow-up's four questions: the pairs of its planned family."""
 
 
-def step_size_reading(verdicts: Verdicts) -> str:
+def step_size_reading(
+    verdicts: Verdicts, fresh: Verdicts | None = None, fresh_seeds: str | None = None
+) -> str:
     """What the learning-rate follow-up says, as a paragraph (Markdown) built from its verdicts.
 
     The four comparisons of the follow-up's planned family (:data:`FOLLOW_UP`), decided by the
@@ -211,14 +215,19 @@ def step_size_reading(verdicts: Verdicts) -> str:
     Args:
         verdicts: :func:`~dqn_lessons.verdicts.planned_verdicts` over runs holding the four
             configs (two runs or more each).
+        fresh: the same four decided on fresh seeds, run after the follow-up to test it
+            (``results/slow_per_fresh``); their sentence (:func:`fresh_follow_up_reading`)
+            then takes the place of the one that says fresh seeds would test it.
+        fresh_seeds: which seeds ``fresh`` holds, in words (``"seeds 10–19"``); required
+            with ``fresh``.
 
     Raises:
-        ValueError: if one of the four comparisons was not decided.
+        ValueError: if one of the four comparisons was not decided (in ``verdicts`` or
+            ``fresh``), or only one of ``fresh`` and ``fresh_seeds`` is given.
     """
-    decided = {key: verdicts.of(*pair) for key, pair in FOLLOW_UP.items()}
-    missing = [FOLLOW_UP[key] for key, verdict in decided.items() if verdict is None]
-    if missing:
-        raise ValueError(f"verdicts must hold the follow-up's comparisons, missing {missing}")
+    decided = _follow_up_verdicts(verdicts, "verdicts")
+    if (fresh is None) != (fresh_seeds is None):
+        raise ValueError("fresh and fresh_seeds must be given together")
     side = {
         key: {"better": "gain", "worse": "loss"}.get(v.outcome, "cannot tell")
         for key, v in decided.items()
@@ -251,9 +260,10 @@ def step_size_reading(verdicts: Verdicts) -> str:
             "step: what one "
             "alternative rate, chosen after the grid's result and run on the grid's seeds, can "
             "support is that the loss is consistent with a step too large for prioritized "
-            "replay — not that the step is its only cause. Fresh seeds (`--first-seed 10`) would "
-            "test it. "
+            "replay — not that the step is its only cause. "
         )
+        if fresh is None:
+            text += "Fresh seeds (`--first-seed 10`) would test it. "
         text += {
             "gain": "Each memory at the step suited to it — prioritized replay at a quarter of "
             "the rate, uniform replay at the Zoo's — prioritized replay scores higher: ",
@@ -279,4 +289,55 @@ def step_size_reading(verdicts: Verdicts) -> str:
             " Neither comparison is decisive: these seeds cannot tell how much of prioritized "
             "replay's loss is its step size."
         )
+    if fresh is not None:  # the test comes last: every sentence before it is on the seen seeds
+        text += " " + fresh_follow_up_reading(fresh, fresh_seeds)
+    return text
+
+
+def _follow_up_verdicts(verdicts: Verdicts, name: str) -> dict[str, Verdict]:
+    """The four comparisons of :data:`FOLLOW_UP` in ``verdicts``, by their keys."""
+    decided = {key: verdicts.of(*pair) for key, pair in FOLLOW_UP.items()}
+    missing = [FOLLOW_UP[key] for key, verdict in decided.items() if verdict is None]
+    if missing:
+        raise ValueError(f"{name} must hold the follow-up's comparisons, missing {missing}")
+    return decided
+
+
+def fresh_follow_up_reading(fresh: Verdicts, seeds: str) -> str:
+    """The follow-up's test on fresh seeds, in words: is the smaller rate's gain for
+    prioritized replay seen again, and what the other three comparisons say there.
+
+    Args:
+        fresh: :func:`~dqn_lessons.verdicts.planned_verdicts` over the four configs on seeds
+            that neither the grid nor the follow-up had used (results/slow_per_fresh/PLAN.md).
+        seeds: those seeds, in words (``"seeds 10–19"``).
+
+    Raises:
+        ValueError: if one of the four comparisons was not decided.
+    """
+    decided = _follow_up_verdicts(fresh, "fresh")
+
+    def said(key: str) -> str:
+        v = decided[key]
+        return (
+            f"{v.outcome}, {v.difference:+.1f} [{v.ci_bca[0]:+.1f}, {v.ci_bca[1]:+.1f}] "
+            f"(Holm-adjusted {format_p(v.p_adjusted)})"
+        )
+
+    rescue = decided["rescue"]
+    text = (
+        f"On fresh {seeds}, run for this test with all four configs and a plan committed "
+        "before they ran (`results/slow_per_fresh`), a quarter of the rate against the Zoo's "
+        f"for prioritized replay is {said('rescue')}: "
+    )
+    text += {
+        "better": "the gain is **seen again** on seeds that played no part in choosing the rate.",
+        "worse": "the smaller rate **lowered** it there, so the gain rests on the seen seeds.",
+        "cannot tell": "the fresh seeds **cannot tell**, so the gain rests on the seen seeds.",
+    }[rescue.outcome]
+    text += (
+        f" There, prioritized against uniform replay at the smaller rate: {said('residual')}; "
+        f"the control, uniform replay at the smaller rate against the Zoo's: {said('control')}; "
+        f"each memory at its own step: {said('fair')}."
+    )
     return text

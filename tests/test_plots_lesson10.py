@@ -389,3 +389,42 @@ def test_step_size_reading_needs_all_four_comparisons():
     }
     with pytest.raises(ValueError, match="missing"):
         lesson10.step_size_reading(planned_verdicts(scores, n_resamples=200))
+
+
+@pytest.mark.parametrize(
+    "fresh_per_lr4, says",
+    [
+        (100.0, "the gain is **seen again**"),
+        (-449.0, "the fresh seeds **cannot tell**, so the gain rests on the seen seeds"),
+        (-600.0, "the smaller rate **lowered** it there, so the gain rests on the seen seeds"),
+    ],
+)
+def test_the_fresh_seeds_reading_replaces_the_promise_of_a_test(fresh_per_lr4, says):
+    from dqn_lessons.readings import fresh_follow_up_reading
+
+    def verdicts(per_lr4):
+        return planned_verdicts(
+            {
+                "lunarlander_uniform": spread(100.0),
+                "lunarlander_per": spread(-450.0),
+                "lunarlander_uniform_lr4": spread(101.0),
+                "lunarlander_per_lr4": spread(per_lr4),
+            },
+            n_resamples=500,
+        )
+
+    seen, fresh = verdicts(100.0), verdicts(fresh_per_lr4)
+    before = lesson10.step_size_reading(seen)
+    assert "Fresh seeds (`--first-seed 10`) would test it." in before
+    text = lesson10.step_size_reading(seen, fresh=fresh, fresh_seeds="seeds 10–19")
+    assert "would test it" not in text
+    assert text.startswith(before.replace(" Fresh seeds (`--first-seed 10`) would test it.", ""))
+    sentence = fresh_follow_up_reading(fresh, "seeds 10–19")
+    assert text.endswith(" " + sentence) and says in sentence
+    assert sentence.startswith("On fresh seeds 10–19, run for this test")
+    rescue = fresh.of("lunarlander_per_lr4", "lunarlander_per")
+    assert f"is {rescue.outcome}, {rescue.difference:+.1f} [" in sentence
+    with pytest.raises(ValueError, match="together"):
+        lesson10.step_size_reading(seen, fresh=fresh)
+    with pytest.raises(ValueError, match="fresh must hold"):
+        fresh_follow_up_reading(planned_verdicts({"lunarlander_per": [1.0, 2.0]}), "seeds 10–19")
