@@ -36,6 +36,7 @@ __all__ = [
     "Claim",
     "format_claims",
     "fresh_follow_up_reading",
+    "fresh_source",
     "paper_claims",
     "step_size_reading",
 ]
@@ -201,7 +202,7 @@ FOLLOW_UP = {
 
 
 def step_size_reading(
-    verdicts: Verdicts, fresh: Verdicts | None = None, fresh_seeds: str | None = None
+    verdicts: Verdicts, fresh: Verdicts | None = None, fresh_source: str | None = None
 ) -> str:
     """What the learning-rate follow-up says, as a paragraph (Markdown) built from its verdicts.
 
@@ -218,16 +219,16 @@ def step_size_reading(
         fresh: the same four decided on fresh seeds, run after the follow-up to test it
             (``results/slow_per_fresh``); their sentence (:func:`fresh_follow_up_reading`)
             then takes the place of the one that says fresh seeds would test it.
-        fresh_seeds: which seeds ``fresh`` holds, in words (``"seeds 10–19"``); required
-            with ``fresh``.
+        fresh_source: what ``fresh`` was decided on, in words (:func:`fresh_source`);
+            required with ``fresh``.
 
     Raises:
         ValueError: if one of the four comparisons was not decided (in ``verdicts`` or
-            ``fresh``), or only one of ``fresh`` and ``fresh_seeds`` is given.
+            ``fresh``), or only one of ``fresh`` and ``fresh_source`` is given.
     """
     decided = _follow_up_verdicts(verdicts, "verdicts")
-    if (fresh is None) != (fresh_seeds is None):
-        raise ValueError("fresh and fresh_seeds must be given together")
+    if (fresh is None) != (fresh_source is None):
+        raise ValueError("fresh and fresh_source must be given together")
     side = {
         key: {"better": "gain", "worse": "loss"}.get(v.outcome, "cannot tell")
         for key, v in decided.items()
@@ -290,7 +291,7 @@ def step_size_reading(
             "replay's loss is its step size."
         )
     if fresh is not None:  # the test comes last: every sentence before it is on the seen seeds
-        text += " " + fresh_follow_up_reading(fresh, fresh_seeds)
+        text += " " + fresh_follow_up_reading(fresh, fresh_source)
     return text
 
 
@@ -303,14 +304,27 @@ def _follow_up_verdicts(verdicts: Verdicts, name: str) -> dict[str, Verdict]:
     return decided
 
 
-def fresh_follow_up_reading(fresh: Verdicts, seeds: str) -> str:
+def fresh_source(seeds: str) -> str:
+    """The words for the shipped test of the follow-up (``results/slow_per_fresh``, its
+    PLAN.md) on ``seeds`` (``"seeds 10–19"``), as :func:`fresh_follow_up_reading` takes them.
+
+    >>> fresh_source("seeds 10–19")
+    'fresh seeds 10–19, run for this test with all four configs under a plan committed before they ran (`results/slow_per_fresh`)'
+    """
+    return (
+        f"fresh {seeds}, run for this test with all four configs under a plan committed before "
+        "they ran (`results/slow_per_fresh`)"
+    )
+
+
+def fresh_follow_up_reading(fresh: Verdicts, source: str) -> str:
     """The follow-up's test on fresh seeds, in words: is the smaller rate's gain for
     prioritized replay seen again, and what the other three comparisons say there.
 
     Args:
         fresh: :func:`~dqn_lessons.verdicts.planned_verdicts` over the four configs on seeds
             that neither the grid nor the follow-up had used (results/slow_per_fresh/PLAN.md).
-        seeds: those seeds, in words (``"seeds 10–19"``).
+        source: what those runs are, in words: :func:`fresh_source` for the shipped ones.
 
     Raises:
         ValueError: if one of the four comparisons was not decided.
@@ -326,9 +340,8 @@ def fresh_follow_up_reading(fresh: Verdicts, seeds: str) -> str:
 
     rescue = decided["rescue"]
     text = (
-        f"On fresh {seeds}, run for this test with all four configs and a plan committed "
-        "before they ran (`results/slow_per_fresh`), a quarter of the rate against the Zoo's "
-        f"for prioritized replay is {said('rescue')}: "
+        f"On {source}, a quarter of the rate against the Zoo's for prioritized replay is "
+        f"{said('rescue')}: "
     )
     text += {
         "better": "the gain is **seen again** on seeds that played no part in choosing the rate.",

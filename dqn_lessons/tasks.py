@@ -48,6 +48,7 @@ __all__ = [
     "FOLLOW_UP_CONFIGS",
     "TASKS",
     "Task",
+    "describe_seeds",
     "normalise",
     "random_policy_score",
     "split_name",
@@ -267,8 +268,15 @@ FOLLOW_UP_CONFIGS = ("lunarlander_uniform", "lunarlander_per", *SLOW_PER_CONFIGS
 the grid's two LunarLander memories at the Zoo's rate and the two at a quarter of it."""
 
 
-def _seed_range(results) -> str:
-    """The runs' seeds as ``"seeds 10–19"`` (a range) or ``"seeds 0, 2, 5"``."""
+def describe_seeds(results) -> str:
+    """The seeds of ``results`` (``{name: runs}``) in words: a range, or a list.
+
+    >>> from types import SimpleNamespace as Run
+    >>> describe_seeds({"a": [Run(seed=s) for s in range(10, 20)]})
+    'seeds 10–19'
+    >>> describe_seeds({"a": [Run(seed=0)], "b": [Run(seed=2), Run(seed=5)]})
+    'seeds 0, 2, 5'
+    """
     seeds = sorted({run.seed for runs in results.values() for run in runs})
     if seeds and seeds == list(range(seeds[0], seeds[-1] + 1)) and len(seeds) > 2:
         return f"seeds {seeds[0]}–{seeds[-1]}"
@@ -324,7 +332,7 @@ def write_follow_up_report(results, out_dir: str | os.PathLike) -> str:
     decided = planned_verdicts(seed_scores_of(results), families=[FOLLOW_UP_FAMILY])
     verdicts = decided.families.get(FOLLOW_UP_FAMILY.name, [])
     lines = [
-        f"# Lesson 11's follow-up on {_seed_range(results)}: {runs} runs ({steps:,} "
+        f"# Lesson 11's follow-up on {describe_seeds(results)}: {runs} runs ({steps:,} "
         "environment steps)",
         "",
         f"{config.env_id} with the grid's settings ({ZOO_SOURCE}): the grid's uniform and "

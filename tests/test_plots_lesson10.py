@@ -400,7 +400,7 @@ def test_step_size_reading_needs_all_four_comparisons():
     ],
 )
 def test_the_fresh_seeds_reading_replaces_the_promise_of_a_test(fresh_per_lr4, says):
-    from dqn_lessons.readings import fresh_follow_up_reading
+    from dqn_lessons.readings import fresh_follow_up_reading, fresh_source
 
     def verdicts(per_lr4):
         return planned_verdicts(
@@ -416,15 +416,16 @@ def test_the_fresh_seeds_reading_replaces_the_promise_of_a_test(fresh_per_lr4, s
     seen, fresh = verdicts(100.0), verdicts(fresh_per_lr4)
     before = lesson10.step_size_reading(seen)
     assert "Fresh seeds (`--first-seed 10`) would test it." in before
-    text = lesson10.step_size_reading(seen, fresh=fresh, fresh_seeds="seeds 10–19")
+    source = fresh_source("seeds 10–19")
+    text = lesson10.step_size_reading(seen, fresh=fresh, fresh_source=source)
     assert "would test it" not in text
     assert text.startswith(before.replace(" Fresh seeds (`--first-seed 10`) would test it.", ""))
-    sentence = fresh_follow_up_reading(fresh, "seeds 10–19")
+    sentence = fresh_follow_up_reading(fresh, source)
     assert text.endswith(" " + sentence) and says in sentence
-    assert sentence.startswith("On fresh seeds 10–19, run for this test")
+    assert sentence.startswith("On fresh seeds 10–19, run for this test with all four configs")
     rescue = fresh.of("lunarlander_per_lr4", "lunarlander_per")
     assert f"is {rescue.outcome}, {rescue.difference:+.1f} [" in sentence
     with pytest.raises(ValueError, match="together"):
         lesson10.step_size_reading(seen, fresh=fresh)
     with pytest.raises(ValueError, match="fresh must hold"):
-        fresh_follow_up_reading(planned_verdicts({"lunarlander_per": [1.0, 2.0]}), "seeds 10–19")
+        fresh_follow_up_reading(planned_verdicts({"lunarlander_per": [1.0, 2.0]}), source)
