@@ -334,19 +334,20 @@ def fresh_follow_up_reading(fresh: Verdicts, source: str) -> str:
     def said(key: str) -> str:
         v = decided[key]
         return (
-            f"{v.outcome}, {v.difference:+.1f} [{v.ci_bca[0]:+.1f}, {v.ci_bca[1]:+.1f}] "
-            f"(Holm-adjusted {format_p(v.p_adjusted)})"
+            f"{v.difference:+.1f} [{v.ci_bca[0]:+.1f}, {v.ci_bca[1]:+.1f}] "
+            f"(Holm-adjusted {format_p(v.p_adjusted)}), {v.outcome}"
         )
 
     rescue = decided["rescue"]
     text = (
-        f"On {source}, a quarter of the rate against the Zoo's for prioritized replay is "
-        f"{said('rescue')}: "
+        f"On {source}, prioritized replay at a quarter of the rate against the Zoo's: "
+        f"{said('rescue')}. "
     )
     text += {
-        "better": "the gain is **seen again** on seeds that played no part in choosing the rate.",
-        "worse": "the smaller rate **lowered** it there, so the gain rests on the seen seeds.",
-        "cannot tell": "the fresh seeds **cannot tell**, so the gain rests on the seen seeds.",
+        "better": "The gain is **seen again**, on seeds that played no part in choosing the rate.",
+        "worse": "There the smaller rate **lowered** its score: the gain rests on the seen seeds.",
+        "cannot tell": "The fresh seeds **do not confirm** the gain, so it rests on the seen "
+        f"seeds (these detect only ±{rescue.detectable:.1f} with 80 % power).",
     }[rescue.outcome]
     text += (
         f" There, prioritized against uniform replay at the smaller rate: {said('residual')}; "

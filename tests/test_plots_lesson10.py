@@ -394,9 +394,9 @@ def test_step_size_reading_needs_all_four_comparisons():
 @pytest.mark.parametrize(
     "fresh_per_lr4, says",
     [
-        (100.0, "the gain is **seen again**"),
-        (-449.0, "the fresh seeds **cannot tell**, so the gain rests on the seen seeds"),
-        (-600.0, "the smaller rate **lowered** it there, so the gain rests on the seen seeds"),
+        (100.0, "The gain is **seen again**"),
+        (-449.0, "The fresh seeds **do not confirm** the gain, so it rests on the seen seeds"),
+        (-600.0, "the smaller rate **lowered** its score: the gain rests on the seen seeds"),
     ],
 )
 def test_the_fresh_seeds_reading_replaces_the_promise_of_a_test(fresh_per_lr4, says):
@@ -424,7 +424,10 @@ def test_the_fresh_seeds_reading_replaces_the_promise_of_a_test(fresh_per_lr4, s
     assert text.endswith(" " + sentence) and says in sentence
     assert sentence.startswith("On fresh seeds 10–19, run for this test with all four configs")
     rescue = fresh.of("lunarlander_per_lr4", "lunarlander_per")
-    assert f"is {rescue.outcome}, {rescue.difference:+.1f} [" in sentence
+    assert f"Zoo's: {rescue.difference:+.1f} [" in sentence
+    assert (
+        f"p = {rescue.p_adjusted:.3f}), {rescue.outcome}. " in sentence or rescue.p_adjusted < 1e-3
+    )
     with pytest.raises(ValueError, match="together"):
         lesson10.step_size_reading(seen, fresh=fresh)
     with pytest.raises(ValueError, match="fresh must hold"):
