@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
 import pytest
 from prose import readme
 from prose.harness import spans, unmarked_numbers
@@ -78,3 +79,36 @@ def test_the_follow_ups_readme_states_its_verdicts():
     decided = readme._task_verdicts()
     outcomes = [decided.of(*pair).outcome for pair in FOLLOW_UP_FAMILY.pairs]
     assert outcomes == ["better", "cannot tell", "cannot tell", "cannot tell"], outcomes
+
+
+def test_the_fresh_follow_ups_readme_states_its_verdicts():
+    """results/slow_per_fresh/README.md says the follow-up is not confirmed, with numbers of
+    its runs: the one rule and the files must still say so."""
+    from dqn_lessons.verdicts import FOLLOW_UP_FAMILY
+
+    text = " ".join((readme.ROOT / "results" / "slow_per_fresh" / "README.md").read_text().split())
+    assert "the follow-up is **not confirmed**" in text
+    assert "The other three comparisons cannot be told apart either." in text
+    decided = readme.fresh_follow_up_verdicts()
+    outcomes = [decided.of(*pair).outcome for pair in FOLLOW_UP_FAMILY.pairs]
+    assert outcomes == ["cannot tell"] * 4, outcomes
+    rescue = decided.of("lunarlander_per_lr4", "lunarlander_per")
+    lo, hi = rescue.ci_bca
+    assert (
+        f"+{rescue.difference:.1f} [{lo:+.1f}, {hi:+.1f}], permutation p = {rescue.p_value:.3f}"
+        in text
+    )
+    assert f"Holm over the four p = {rescue.p_adjusted:.3f}" in text
+    assert f"ten seeds detect only ±{rescue.detectable:.1f} here" in text
+    fresh = readme._fresh("lunarlander_per_lr4")
+    below = [s for s in fresh if s < readme.RANDOM_LUNARLANDER]
+    assert len(below) == 1 and "one of the ten fresh runs" in text
+    assert f"collapsed to {readme._minus(below[0])}" in text
+    assert f"random policy's {readme._minus(readme.RANDOM_LUNARLANDER)}" in text
+    fresh_std = np.std(fresh, ddof=1)
+    seen_std = np.std(readme._slow_per(), ddof=1)
+    assert f"standard deviation is {fresh_std:.1f} against {seen_std:.1f} on seeds 0–9" in text
+    seen = readme._task_verdicts().of("lunarlander_per_lr4", "lunarlander_per")
+    assert f"(+{seen.difference:.1f} there)" in text
+    gap = np.mean(readme._fresh("lunarlander_per")) - np.mean(readme._fresh("lunarlander_uniform"))
+    assert f"({readme._minus(gap)} [" in text

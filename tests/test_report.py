@@ -74,6 +74,26 @@ def test_the_follow_ups_shipped_table_is_rebuilt_from_its_runs(tmp_path):
     )
 
 
+def test_the_fresh_follow_ups_shipped_table_is_rebuilt_from_its_runs(tmp_path):
+    from dqn_lessons.tasks import FOLLOW_UP_CONFIGS
+
+    shipped = ROOT / "results" / "slow_per_fresh"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        results = load_results(shipped)
+    assert set(results) == set(FOLLOW_UP_CONFIGS)
+    for name, runs in results.items():  # the plan's seeds, none seen before
+        assert sorted(run.seed for run in runs) == list(range(10, 20)), name
+        assert all(
+            run.meta["git_clean"] and run.meta["git_commit"].startswith("3789e41") for run in runs
+        )
+    write_report(results, tmp_path)
+    assert (shipped / "table.md").read_text() == (tmp_path / "table.md").read_text(), (
+        "results/slow_per_fresh/table.md differs from the report of its runs: run "
+        "python -m dqn_lessons report results/slow_per_fresh"
+    )
+
+
 def test_readme_shows_the_shipped_table(rebuilt):
     assert readme_table("results-table") == table_lines(rebuilt), (
         "README's results table is not the one of results/paper/table.md: copy it over"

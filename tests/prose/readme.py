@@ -79,10 +79,27 @@ def slow_per_table() -> list[str]:
     return [line for line in text.splitlines() if line.startswith("|")]
 
 
-def follow_up_reading() -> list[str]:
-    from dqn_lessons.readings import step_size_reading
+@cache
+def fresh_follow_up_verdicts():
+    """The follow-up's four comparisons on results/slow_per_fresh (seeds 10–19 of all four)."""
+    from dqn_lessons.verdicts import FOLLOW_UP_FAMILY, planned_verdicts, seed_scores_of
 
-    return [step_size_reading(_task_verdicts())]
+    return planned_verdicts(seed_scores_of(results("slow_per_fresh")), families=[FOLLOW_UP_FAMILY])
+
+
+def follow_up_reading() -> list[str]:
+    from dqn_lessons.readings import fresh_source, step_size_reading
+    from dqn_lessons.tasks import describe_seeds
+
+    source = fresh_source(describe_seeds(results("slow_per_fresh")))
+    return [
+        step_size_reading(_task_verdicts(), fresh=fresh_follow_up_verdicts(), fresh_source=source)
+    ]
+
+
+def slow_per_fresh_table() -> list[str]:
+    text = (ROOT / "results" / "slow_per_fresh" / "table.md").read_text()
+    return [line for line in text.splitlines() if line.startswith("|")]
 
 
 BLOCKS = {
@@ -90,6 +107,7 @@ BLOCKS = {
     "beyond-verdicts": beyond_verdicts,
     "slow-per-table": slow_per_table,
     "follow-up-reading": follow_up_reading,
+    "slow-per-fresh-table": slow_per_fresh_table,
 }
 
 
@@ -282,11 +300,25 @@ def _slow_per() -> list[float]:
 
 
 def slow_per_highest() -> str:
-    every = [score for *_, score in _all_beyond("lunarlander")] + [
-        float(run.score) for runs in results("slow_per").values() for run in runs
-    ]
-    assert [s for s in every if s > 200] == [_slow_per()[-1]]  # "the one run past solved"
+    assert _slow_per()[-1] > 200  # "past solved"
     return f"{_slow_per()[-1]:.1f}"
+
+
+def _fresh(config: str) -> list[float]:
+    return sorted(run_scores("slow_per_fresh", config).values())
+
+
+def fresh_per_lr4_collapsed() -> str:
+    below = [s for s in _fresh("lunarlander_per_lr4") if s < RANDOM_LUNARLANDER]
+    return {1: "one", 2: "two", 3: "three"}[
+        len(below)
+    ]  # "... run(s) ... fell below a random policy"
+
+
+def fresh_per_difference() -> str:
+    gap = np.mean(_fresh("lunarlander_uniform")) - np.mean(_fresh("lunarlander_per"))
+    assert gap > 0  # "lies ... below the uniform memory"
+    return f"{gap:.1f}"
 
 
 TABLE1 = ("cl1", "modE", "quant", "rec4", "rec8", "norm4", "norm8", "modE_text")
@@ -359,6 +391,9 @@ QUOTES = {
     "readme.lunarlander_norm8_peak": lunarlander_norm8_peak,
     "readme.slow_per_lowest": lambda: f"{_slow_per()[0]:.1f}",
     "readme.slow_per_highest": slow_per_highest,
+    "readme.fresh_per_lr4_collapsed": fresh_per_lr4_collapsed,
+    "readme.fresh_per_lr4_lowest": lambda: _minus(_fresh("lunarlander_per_lr4")[0]),
+    "readme.fresh_per_difference": fresh_per_difference,
 }
 
 
@@ -379,6 +414,8 @@ CONSTANTS = {
     "32": "the plan's seed count for the new runs (ANALYSIS_PLAN.md; PLANNED here)",
     "10": "the plan's first fresh seed and quant_width's seed count (ANALYSIS_PLAN.md)",
     "31": "the plan's last fresh seed (ANALYSIS_PLAN.md)",
+    "9": "the last of the grid's and the follow-up's seeds 0–9 (results/beyond, results/slow_per)",
+    "19": "the last fresh seed of the follow-up's test (results/slow_per_fresh/PLAN.md)",
     "3": "3 × 64: the paper code's hidden layers (PAPER_CODE_CONFIGS); norm8's seed 3, named "
     "by lunarlander_collapsed",
     "64": "3 × 64: the paper code's hidden layers (PAPER_CODE_CONFIGS)",
@@ -399,7 +436,8 @@ def rewrite_blocks(path: Path = README) -> None:
     text = path.read_text()
     for name, make in BLOCKS.items():
         lines = make()
-        body = "\n\n".join(lines) if name != "slow-per-table" else "\n".join(lines)
+        tables = ("slow-per-table", "slow-per-fresh-table")
+        body = "\n".join(lines) if name in tables else "\n\n".join(lines)
         text, n = re.subn(
             rf"<!-- {name} -->\n.*?<!-- /{name} -->",
             lambda _, name=name, body=body: f"<!-- {name} -->\n{body}\n<!-- /{name} -->",
