@@ -257,10 +257,18 @@ def task_verdict_lines(results, follow_up=None) -> list[str]:
         "",
     ]
     for family, verdicts in decided.families.items():
-        lines += [f"**{family}** — {family_summary(verdicts)}", ""]
-        lines += [f"- {verdict.sentence()}" for verdict in verdicts]
-        lines.append("")
+        lines += _family_lines(family, verdicts)
     return lines
+
+
+def _family_lines(family: str, verdicts) -> list[str]:
+    """A family's Markdown lines in a report: its summary heading, one sentence a verdict."""
+    return [
+        f"**{family}** — {family_summary(verdicts)}",
+        "",
+        *(f"- {verdict.sentence()}" for verdict in verdicts),
+        "",
+    ]
 
 
 FOLLOW_UP_CONFIGS = ("lunarlander_uniform", "lunarlander_per", *SLOW_PER_CONFIGS)
@@ -350,9 +358,7 @@ def write_follow_up_report(results, out_dir: str | os.PathLike) -> str:
         "",
     ]
     if verdicts:
-        lines += [f"**{FOLLOW_UP_FAMILY.name}** — {family_summary(verdicts)}", ""]
-        lines += [f"- {verdict.sentence()}" for verdict in verdicts]
-        lines.append("")
+        lines += _family_lines(FOLLOW_UP_FAMILY.name, verdicts)
     else:
         lines += ["No comparison of the family has runs on both sides.", ""]
     return _write_table(lines, out_dir)
