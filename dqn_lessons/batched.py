@@ -431,9 +431,20 @@ class _BatchedLearner:
     def clip_gradients(self) -> None:
         """Clip each seed's gradient to L2 norm ``max_grad_norm``, as
         ``torch.nn.utils.clip_grad_norm_`` does for one network: the norm is over all of that
-        seed's slices, and the scale ``min(1, max / (norm + 1e-6))`` applies to them only."""
+        seed's slices, and the scale ``min(1, max / (norm + 1e-6))`` applies to them only.
+
+        Each seed's sum of squares is reduced on its own, exactly as in a group of one: one
+        ``sum`` per seed and tensor, then one over that seed's tensors. Stacked reductions
+        (``sum(dim=1)`` over the ``(S, n)`` squares, ``sum(dim=0)`` over the tensors) would be
+        fewer calls, but torch picks their kernels by the number of rows, and with 4 to 7 seeds
+        (among other counts) some seeds' sums come out in another order than alone. The scale
+        of a clipped step, and from there a seed's whole run, would then depend on its group
+        (found on LunarLander: ``results/slow_per_fresh/README.md``, ``tests/test_batched.py``).
+        """
         grads = [p.grad for p in self.online.parameters()]
-        squares = torch.stack([(g * g).flatten(1).sum(dim=1) for g in grads]).sum(dim=0)
+        by_tensor = [torch.stack([row.sum() for row in (g * g).flatten(1)]) for g in grads]
+        by_seed = torch.stack(by_tensor, dim=1)  # (S, tensors), each seed's row contiguous
+        squares = torch.stack([row.sum() for row in by_seed])
         scale = (self.max_grad_norm / (squares.sqrt() + 1e-6)).clamp(max=1.0)
         for g in grads:
             g.mul_(scale.view((-1,) + (1,) * (g.dim() - 1)))

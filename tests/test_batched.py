@@ -7,9 +7,15 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dqn_lessons.agent import DQNAgent
+from dqn_lessons.agent import DQNAgent, torch_threads
 from dqn_lessons.batched import _MALLOC_TRIM, BatchedQNetwork, _BatchedLearner, train_many
-from dqn_lessons.config import BEYOND_CONFIGS, PAPER_CONFIGS, PAPER_TEXT_CONFIGS, DQNConfig
+from dqn_lessons.config import (
+    BEYOND_CARTPOLE_CONFIGS,
+    BEYOND_CONFIGS,
+    PAPER_CONFIGS,
+    PAPER_TEXT_CONFIGS,
+    DQNConfig,
+)
 from dqn_lessons.memory import Batch
 
 TINY = dict(episodes=10**6, max_steps=1500, learning_starts=200, memory_size=400)
@@ -434,6 +440,49 @@ def test_a_lesson_10_seed_alone_equals_the_seed_in_any_group(name, small_zoo):
     np.testing.assert_array_equal(together.scores, alone.scores)
     np.testing.assert_array_equal(together.epsilons, alone.epsilons)
     np.testing.assert_array_equal(together.losses, alone.losses)
+
+
+def _lunar_batch(rng, n=128):
+    return Batch(
+        states=rng.normal(size=(n, 8)).astype(np.float32),
+        actions=rng.integers(0, 4, size=n).astype(np.int64),
+        rewards=(100 * rng.normal(size=n)).astype(np.float32),
+        next_states=rng.normal(size=(n, 8)).astype(np.float32),
+        terminated=(rng.random(n) < 0.1).astype(np.float32),
+        indices=np.arange(n),
+    )
+
+
+@pytest.mark.parametrize("group", [4, 5, 7, 8, 10])
+def test_a_clipped_step_on_lunar_landers_network_is_the_same_in_any_group(group):
+    """Found on LunarLander (results/slow_per_fresh/README.md): with 4-7 seeds, torch summed the
+    first four seeds' squared gradients in another order than a seed alone, so the scale of a
+    clipped step, and then the whole run, depended on the group. Here every step is clipped
+    (norms ≈ 0.3 against max_grad_norm 0.1), on the 8-256-256-4 network of lesson 10."""
+    config = replace(BEYOND_CARTPOLE_CONFIGS["lunarlander_uniform"], max_grad_norm=0.1)
+    with torch_threads(1):  # as train_many runs; with 2 threads torch splits work by group
+        _clipped_steps_match(config, group)
+
+
+def _clipped_steps_match(config, group):
+    seeds = range(group)
+    together = _BatchedLearner(
+        [DQNAgent(8, 4, config, np.random.default_rng(s)) for s in seeds], config
+    )
+    alone = [
+        _BatchedLearner([DQNAgent(8, 4, config, np.random.default_rng(s))], config) for s in seeds
+    ]
+    rng = np.random.default_rng(group)
+    for _ in range(3):
+        batches = [_lunar_batch(rng) for _ in seeds]
+        losses = together.learn(batches)
+        for i, learner in enumerate(alone):
+            assert learner.learn([batches[i]])[0] == losses[i]
+    for i, learner in enumerate(alone):
+        for mine, theirs in zip(
+            learner.online.parameters(), together.online.parameters(), strict=True
+        ):
+            assert torch.equal(mine[0], theirs[i]), f"seed {i} of {group}"
 
 
 def test_train_many_trims_the_heap_every_trim_every_steps(monkeypatch):
