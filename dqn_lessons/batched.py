@@ -21,7 +21,8 @@ of them. A cluster memory's length falls behind the step count once a cluster is
 different amount for each seed; for it the learner uses :class:`SliceAdam`, the same Adam with
 one step counter per seed, and a seed that is not learning yet gets no update at all. Either
 way a seed's numbers do not depend on which other seeds share its run (tested bitwise for
-every memory kind).
+every memory kind, and for clipped steps on lesson 10's larger network: each seed's gradient
+norm is reduced on its own, see :meth:`_BatchedLearner.clip_gradients`).
 
 The lessons use the simple :func:`~dqn_lessons.train.train`; this module is for the many-seed
 comparisons of lessons 08–10.

@@ -291,7 +291,7 @@ def step_size_reading(
             "replay's loss is its step size."
         )
     if fresh is not None:  # the test comes last: every sentence before it is on the seen seeds
-        text += " " + fresh_follow_up_reading(fresh, fresh_source)
+        text += " " + fresh_follow_up_reading(fresh, fresh_source, verdicts)
     return text
 
 
@@ -317,7 +317,7 @@ def fresh_source(seeds: str) -> str:
     )
 
 
-def fresh_follow_up_reading(fresh: Verdicts, source: str) -> str:
+def fresh_follow_up_reading(fresh: Verdicts, source: str, seen: Verdicts) -> str:
     """The follow-up's test on fresh seeds, in words: is the smaller rate's gain for
     prioritized replay seen again, and what the other three comparisons say there.
 
@@ -325,11 +325,14 @@ def fresh_follow_up_reading(fresh: Verdicts, source: str) -> str:
         fresh: :func:`~dqn_lessons.verdicts.planned_verdicts` over the four configs on seeds
             that neither the grid nor the follow-up had used (results/slow_per_fresh/PLAN.md).
         source: what those runs are, in words: :func:`fresh_source` for the shipped ones.
+        seen: the same four on the seen seeds (what :func:`step_size_reading` read): the
+            sentence speaks of "the gain" only where those seeds found one.
 
     Raises:
-        ValueError: if one of the four comparisons was not decided.
+        ValueError: if one of the four comparisons was not decided (in ``fresh`` or ``seen``).
     """
     decided = _follow_up_verdicts(fresh, "fresh")
+    seen_gain = _follow_up_verdicts(seen, "seen")["rescue"].outcome == "better"
 
     def said(key: str) -> str:
         v = decided[key]
@@ -343,12 +346,23 @@ def fresh_follow_up_reading(fresh: Verdicts, source: str) -> str:
         f"On {source}, prioritized replay at a quarter of the rate against the Zoo's: "
         f"{said('rescue')}. "
     )
-    text += {
-        "better": "The gain is **seen again**, on seeds that played no part in choosing the rate.",
-        "worse": "There the smaller rate **lowered** its score: the gain rests on the seen seeds.",
-        "cannot tell": "The fresh seeds **do not confirm** the gain, so it rests on the seen "
-        f"seeds (these detect only ±{rescue.detectable:.1f} with 80 % power).",
-    }[rescue.outcome]
+    power = f"these detect only ±{rescue.detectable:.1f} with 80 % power"
+    if seen_gain:
+        text += {
+            "better": "The gain is **seen again**, on seeds that played no part in choosing "
+            "the rate.",
+            "worse": "There the smaller rate **lowered** its score: the gain rests on the seen "
+            "seeds.",
+            "cannot tell": "The fresh seeds **do not confirm** the gain, so it rests on the seen "
+            f"seeds ({power}).",
+        }[rescue.outcome]
+    else:  # the seen seeds found no gain: there is none to confirm
+        text += {
+            "better": "There the smaller rate **raised** its score, which the seen seeds had "
+            "not shown.",
+            "worse": "There the smaller rate **lowered** its score.",
+            "cannot tell": f"The fresh seeds **cannot tell** the two rates apart ({power}).",
+        }[rescue.outcome]
     text += (
         f" There, prioritized against uniform replay at the smaller rate: {said('residual')}; "
         f"the control, uniform replay at the smaller rate against the Zoo's: {said('control')}; "

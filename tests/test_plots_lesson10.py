@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 from types import SimpleNamespace
 
@@ -420,7 +421,7 @@ def test_the_fresh_seeds_reading_replaces_the_promise_of_a_test(fresh_per_lr4, s
     text = lesson10.step_size_reading(seen, fresh=fresh, fresh_source=source)
     assert "would test it" not in text
     assert text.startswith(before.replace(" Fresh seeds (`--first-seed 10`) would test it.", ""))
-    sentence = fresh_follow_up_reading(fresh, source)
+    sentence = fresh_follow_up_reading(fresh, source, seen)
     assert text.endswith(" " + sentence) and says in sentence
     assert sentence.startswith("On fresh seeds 10–19, run for this test with all four configs")
     rescue = fresh.of("lunarlander_per_lr4", "lunarlander_per")
@@ -431,4 +432,41 @@ def test_the_fresh_seeds_reading_replaces_the_promise_of_a_test(fresh_per_lr4, s
     with pytest.raises(ValueError, match="together"):
         lesson10.step_size_reading(seen, fresh=fresh)
     with pytest.raises(ValueError, match="fresh must hold"):
-        fresh_follow_up_reading(planned_verdicts({"lunarlander_per": [1.0, 2.0]}), source)
+        fresh_follow_up_reading(planned_verdicts({"lunarlander_per": [1.0, 2.0]}), source, seen)
+
+
+@pytest.mark.parametrize(
+    "fresh_per_lr4, says",
+    [
+        (100.0, "the smaller rate **raised** its score, which the seen seeds had not shown"),
+        (-449.0, "The fresh seeds **cannot tell** the two rates apart (these detect only"),
+        (-600.0, "There the smaller rate **lowered** its score."),
+    ],
+)
+def test_the_fresh_seeds_reading_speaks_of_a_gain_only_where_the_seen_seeds_found_one(
+    fresh_per_lr4, says
+):
+    from dqn_lessons.readings import fresh_follow_up_reading, fresh_source
+
+    def verdicts(per_lr4):
+        return planned_verdicts(
+            {
+                "lunarlander_uniform": spread(100.0),
+                "lunarlander_per": spread(-450.0),
+                "lunarlander_uniform_lr4": spread(101.0),
+                "lunarlander_per_lr4": spread(per_lr4),
+            },
+            n_resamples=500,
+        )
+
+    seen = verdicts(-449.0)  # the seen seeds cannot tell the two rates apart
+    assert seen.of("lunarlander_per_lr4", "lunarlander_per").outcome == "cannot tell"
+    source = fresh_source("seeds 10–19")
+    sentence = fresh_follow_up_reading(verdicts(fresh_per_lr4), source, seen)
+    assert says in sentence and not re.search(r"\bgain\b", sentence)
+    text = lesson10.step_size_reading(seen, fresh=verdicts(fresh_per_lr4), fresh_source=source)
+    assert text.endswith(" " + sentence)
+    with pytest.raises(ValueError, match="seen must hold"):
+        fresh_follow_up_reading(
+            verdicts(100.0), source, planned_verdicts({"lunarlander_per": [1.0, 2.0]})
+        )
