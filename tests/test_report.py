@@ -84,8 +84,9 @@ def test_the_fresh_follow_ups_shipped_table_is_rebuilt_from_its_runs(tmp_path):
     assert set(results) == set(FOLLOW_UP_CONFIGS)
     for name, runs in results.items():  # the plan's seeds, none seen before
         assert sorted(run.seed for run in runs) == list(range(10, 20)), name
+        # re-made at the clipping fix, from a clean tree (README: "Made twice")
         assert all(
-            run.meta["git_clean"] and run.meta["git_commit"].startswith("3789e41") for run in runs
+            run.meta["git_clean"] and run.meta["git_commit"].startswith("f4ee10a") for run in runs
         )
     write_report(results, tmp_path)
     assert (shipped / "table.md").read_text() == (tmp_path / "table.md").read_text(), (
