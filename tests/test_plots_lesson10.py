@@ -358,6 +358,19 @@ def spread(centre: float) -> list[float]:
     return [centre + d for d in (-6.0, -3.0, -1.0, 0.0, 1.0, 2.0, 3.0, 5.0)]
 
 
+def follow_up_verdicts(per_lr4: float):
+    """The follow-up's four configs, prioritized replay at the smaller rate centred on per_lr4."""
+    return planned_verdicts(
+        {
+            "lunarlander_uniform": spread(100.0),
+            "lunarlander_per": spread(-450.0),
+            "lunarlander_uniform_lr4": spread(101.0),
+            "lunarlander_per_lr4": spread(per_lr4),
+        },
+        n_resamples=500,
+    )
+
+
 @pytest.mark.parametrize(
     "per_lr4, says",
     [
@@ -403,18 +416,7 @@ def test_step_size_reading_needs_all_four_comparisons():
 def test_the_fresh_seeds_reading_replaces_the_promise_of_a_test(fresh_per_lr4, says):
     from dqn_lessons.readings import fresh_follow_up_reading, fresh_source
 
-    def verdicts(per_lr4):
-        return planned_verdicts(
-            {
-                "lunarlander_uniform": spread(100.0),
-                "lunarlander_per": spread(-450.0),
-                "lunarlander_uniform_lr4": spread(101.0),
-                "lunarlander_per_lr4": spread(per_lr4),
-            },
-            n_resamples=500,
-        )
-
-    seen, fresh = verdicts(100.0), verdicts(fresh_per_lr4)
+    seen, fresh = follow_up_verdicts(100.0), follow_up_verdicts(fresh_per_lr4)
     before = lesson10.step_size_reading(seen)
     assert "Fresh seeds (`--first-seed 10`) would test it." in before
     source = fresh_source("seeds 10–19")
@@ -448,25 +450,16 @@ def test_the_fresh_seeds_reading_speaks_of_a_gain_only_where_the_seen_seeds_foun
 ):
     from dqn_lessons.readings import fresh_follow_up_reading, fresh_source
 
-    def verdicts(per_lr4):
-        return planned_verdicts(
-            {
-                "lunarlander_uniform": spread(100.0),
-                "lunarlander_per": spread(-450.0),
-                "lunarlander_uniform_lr4": spread(101.0),
-                "lunarlander_per_lr4": spread(per_lr4),
-            },
-            n_resamples=500,
-        )
-
-    seen = verdicts(-449.0)  # the seen seeds cannot tell the two rates apart
+    seen = follow_up_verdicts(-449.0)  # the seen seeds cannot tell the two rates apart
     assert seen.of("lunarlander_per_lr4", "lunarlander_per").outcome == "cannot tell"
     source = fresh_source("seeds 10–19")
-    sentence = fresh_follow_up_reading(verdicts(fresh_per_lr4), source, seen)
+    sentence = fresh_follow_up_reading(follow_up_verdicts(fresh_per_lr4), source, seen)
     assert says in sentence and not re.search(r"\bgain\b", sentence)
-    text = lesson10.step_size_reading(seen, fresh=verdicts(fresh_per_lr4), fresh_source=source)
+    text = lesson10.step_size_reading(
+        seen, fresh=follow_up_verdicts(fresh_per_lr4), fresh_source=source
+    )
     assert text.endswith(" " + sentence)
     with pytest.raises(ValueError, match="seen must hold"):
         fresh_follow_up_reading(
-            verdicts(100.0), source, planned_verdicts({"lunarlander_per": [1.0, 2.0]})
+            follow_up_verdicts(100.0), source, planned_verdicts({"lunarlander_per": [1.0, 2.0]})
         )
