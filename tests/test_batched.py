@@ -21,13 +21,14 @@ from dqn_lessons.memory import Batch
 TINY = dict(episodes=10**6, max_steps=1500, learning_starts=200, memory_size=400)
 
 
-def random_batch(rng, n=64):
+def random_batch(rng, n=64, state_dim=4, n_actions=2, terminal=0.2):
+    """A batch of random transitions (CartPole's shapes unless told), every reward 1."""
     return Batch(
-        states=rng.normal(size=(n, 4)).astype(np.float32),
-        actions=rng.integers(0, 2, size=n).astype(np.int64),
+        states=rng.normal(size=(n, state_dim)).astype(np.float32),
+        actions=rng.integers(0, n_actions, size=n).astype(np.int64),
         rewards=np.ones(n, dtype=np.float32),
-        next_states=rng.normal(size=(n, 4)).astype(np.float32),
-        terminated=(rng.random(n) < 0.2).astype(np.float32),
+        next_states=rng.normal(size=(n, state_dim)).astype(np.float32),
+        terminated=(rng.random(n) < terminal).astype(np.float32),
         indices=np.arange(n),
     )
 
@@ -443,22 +444,18 @@ def test_a_lesson_10_seed_alone_equals_the_seed_in_any_group(name, small_zoo):
 
 
 def _lunar_batch(rng, n=128):
-    return Batch(
-        states=rng.normal(size=(n, 8)).astype(np.float32),
-        actions=rng.integers(0, 4, size=n).astype(np.int64),
-        rewards=(100 * rng.normal(size=n)).astype(np.float32),
-        next_states=rng.normal(size=(n, 8)).astype(np.float32),
-        terminated=(rng.random(n) < 0.1).astype(np.float32),
-        indices=np.arange(n),
-    )
+    """LunarLander's shapes, rewards of ±100 as its crashes and landings give."""
+    batch = random_batch(rng, n, state_dim=8, n_actions=4, terminal=0.1)
+    return batch._replace(rewards=(100 * rng.normal(size=n)).astype(np.float32))
 
 
 @pytest.mark.parametrize("group", [4, 5, 7, 8, 10])
 def test_a_clipped_step_on_lunar_landers_network_is_the_same_in_any_group(group):
-    """Found on LunarLander (results/slow_per_fresh/README.md): with 4-7 seeds, torch summed the
-    first four seeds' squared gradients in another order than a seed alone, so the scale of a
-    clipped step, and then the whole run, depended on the group. Here every step is clipped
-    (norms ≈ 0.3 against max_grad_norm 0.1), on the 8-256-256-4 network of lesson 10."""
+    """Found on LunarLander (results/slow_per_fresh/README.md): with 4-7 seeds, torch summed
+    some seeds' squared gradients (mostly the first four) in another order than a seed alone,
+    so the scale of a clipped step, and then the whole run, depended on the group. Here every
+    step is clipped (norms ≈ 0.3 against max_grad_norm 0.1), on lesson 10's 8-256-256-4 network.
+    Fails for groups of 4, 5 and 7 with the stacked reduction of 3d13866."""
     config = replace(BEYOND_CARTPOLE_CONFIGS["lunarlander_uniform"], max_grad_norm=0.1)
     with torch_threads(1):  # as train_many runs; with 2 threads torch splits work by group
         _clipped_steps_match(config, group)
