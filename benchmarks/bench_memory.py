@@ -14,6 +14,10 @@ transition tuples, ``pandas.cut`` bins on a DataFrame built from the whole memor
 sampling, and a Python list of deques with per-centre Python loops for the clusters. They are
 not part of the package and not used anywhere else.
 
+``ClusterMemory.sample`` draws its batches by a function compiled with numba
+(``dqn_lessons._cluster_kernel``); the "numpy path" rows time the same memories drawing by the
+numpy lines of ``sample``, the same numbers without numba.
+
 The paper's code has no prioritized replay, so ``PrioritizedMemory`` (a sum tree) is compared
 with ``NaivePrioritizedMemory`` below: the same proportional sampling done the simple O(N)
 way, a cumulative sum over all priorities and a binary search on every ``sample``.
@@ -22,6 +26,7 @@ way, a cumulative sum over all priorities and a binary search on every ``sample`
 from __future__ import annotations
 
 import argparse
+import copy
 import random
 import statistics
 import time
@@ -314,6 +319,9 @@ def comparison_table(repeats: int, quick: bool) -> None:
     reciprocal_clusters = filled(
         ClusterMemory(MEMORY_SIZE, STATE_DIM, N_CLUSTERS, weighting="reciprocal", seed=0), fill
     )
+    # the same memories drawing by ClusterMemory.sample's numpy lines, not the compiled kernel
+    numpy_clusters, numpy_reciprocal = copy.deepcopy(clusters), copy.deepcopy(reciprocal_clusters)
+    numpy_clusters._fits_kernel = numpy_reciprocal._fits_kernel = False
     reference = filled_reference(ReferenceMemory(MEMORY_SIZE, BATCH_SIZE), fill)
     reference_clusters = filled_reference(
         ReferenceClusterMemory(MEMORY_SIZE, BATCH_SIZE, N_CLUSTERS), fill
@@ -387,6 +395,22 @@ def comparison_table(repeats: int, quick: bool) -> None:
             lambda: reciprocal_clusters.sample(BATCH_SIZE, state=current),
             lambda: reference_clusters.weighted_sample(current.reshape(1, -1), "reciprocal"),
             100,
+            fast,
+            slow * 5,
+        ),
+        (
+            "  numpy path: weighted sample",
+            lambda: numpy_clusters.sample(BATCH_SIZE, state=current),
+            lambda: reference_clusters.weighted_sample(current.reshape(1, -1)),
+            None,
+            fast,
+            slow * 5,
+        ),
+        (
+            "  numpy path: reciprocal sample",
+            lambda: numpy_reciprocal.sample(BATCH_SIZE, state=current),
+            lambda: reference_clusters.weighted_sample(current.reshape(1, -1), "reciprocal"),
+            None,
             fast,
             slow * 5,
         ),

@@ -548,6 +548,20 @@ def test_cluster_weighted_sampling_requires_a_valid_state(weighting, state):
         memory.sample(8, state=state)
 
 
+@pytest.mark.parametrize("weighting", ["normalised", "reciprocal"])
+def test_cluster_weighted_sampling_refuses_a_state_beyond_float32s_range(weighting):
+    # Squared differences of such a state overflow float64: the weights would be NaN.
+    memory = ClusterMemory(20, STATE_DIM, 4, weighting=weighting, seed=0)
+    fill(memory, 20)
+    huge = np.array([1e200, 0.0, 0.0, 0.0])
+    for ask in (memory.sample, memory.cluster_weights):
+        arguments = (8,) if ask == memory.sample else ()
+        with pytest.raises(ValueError, match=r"state must hold numbers of magnitude at most"):
+            ask(*arguments, state=huge)
+    edge = np.full(STATE_DIM, np.finfo(np.float32).max, dtype=np.float64)
+    assert np.isclose(memory.cluster_weights(edge).sum(), 1.0)
+
+
 @pytest.mark.parametrize("weighting", ["uniform", "normalised", "reciprocal"])
 @pytest.mark.parametrize("n_clusters", [1, 3, 7])
 def test_cluster_batch_shares_follow_the_weights_exactly(weighting, n_clusters):

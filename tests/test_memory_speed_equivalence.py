@@ -5,7 +5,8 @@ the same batches: the same slots in the same order, the same float values, and t
 from the memory's random generator. Each stream below interleaves ``add`` and ``sample`` (and
 ``cluster_weights``) on one :class:`ClusterMemory` and feeds every output -- batch arrays as
 bytes, dtypes and shapes, error messages, the generator's final state -- into one SHA-256 per
-configuration. ``GOLDEN`` holds the digests the code gave *before* ``sample`` and its helpers
+configuration, once with batches drawn by ``dqn_lessons._cluster_kernel`` (compiled) and once by
+the numpy lines of ``ClusterMemory.sample``. ``GOLDEN`` holds the digests the code gave *before* ``sample`` and its helpers
 were optimised; regenerate them only for an intended change of behaviour::
 
     python tests/test_memory_speed_equivalence.py   # prints GOLDEN for the current code
@@ -85,11 +86,19 @@ def _as_given(rng: np.random.Generator, state: np.ndarray):
 
 
 def stream_digest(
-    k: int, weighting: str, scaling: str, distance_on: str, seed: int, copier=None
+    k: int,
+    weighting: str,
+    scaling: str,
+    distance_on: str,
+    seed: int,
+    copier=None,
+    compiled: bool = True,
 ) -> str:
     """The SHA-256 of everything one interleaved add / sample stream returns.
 
     With ``copier``, the memory is replaced by ``copier(memory)`` halfway through the stream.
+    ``compiled=False`` makes the memory draw every batch by its numpy path instead of
+    ``dqn_lessons._cluster_kernel``.
     """
     rng = np.random.default_rng([seed, k, WEIGHTINGS.index(weighting)])
     state_dim = (4, 1, 3)[seed % 3]
@@ -104,6 +113,8 @@ def stream_digest(
         seed=seed,
         distance_scaling=scaling,
     )
+    if not compiled:
+        memory._fits_kernel = False
     digest = hashlib.sha256()
     stored: list[np.ndarray] = []
     repeat_left, repeated = 0, None
@@ -149,11 +160,14 @@ def stream_digest(
     return digest.hexdigest()[:24]
 
 
-def case_digest(k: int, weighting: str, scaling: str, distance_on: str) -> str:
+def case_digest(
+    k: int, weighting: str, scaling: str, distance_on: str, compiled: bool = True
+) -> str:
     """One digest over every seed of a configuration."""
     digest = hashlib.sha256()
     for seed in SEEDS:
-        digest.update(stream_digest(k, weighting, scaling, distance_on, seed).encode())
+        stream = stream_digest(k, weighting, scaling, distance_on, seed, compiled=compiled)
+        digest.update(stream.encode())
     return digest.hexdigest()[:24]
 
 
@@ -301,10 +315,14 @@ GOLDEN: dict[str, str] = {
 GOLDEN_OTHER_MEMORIES = "ae0190c7f846b77a8792d6e4"
 
 
+@pytest.mark.parametrize("path", ["compiled", "numpy"])
 @pytest.mark.parametrize("k, weighting, scaling, distance_on", CASES)
-def test_cluster_sample_stream_is_bitwise_unchanged(k, weighting, scaling, distance_on):
+def test_cluster_sample_stream_is_bitwise_unchanged(k, weighting, scaling, distance_on, path):
+    # Both ways of drawing a batch (dqn_lessons._cluster_kernel and the numpy lines of
+    # ClusterMemory.sample) give the digests of the code before either was optimised.
     key = f"{k}-{weighting}-{scaling}-{distance_on}"
-    assert case_digest(k, weighting, scaling, distance_on) == GOLDEN[key]
+    digest = case_digest(k, weighting, scaling, distance_on, compiled=path == "compiled")
+    assert digest == GOLDEN[key]
 
 
 @pytest.mark.parametrize(
