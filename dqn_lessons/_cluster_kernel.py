@@ -14,10 +14,11 @@ It must not change a single shipped number, so it repeats numpy's arithmetic ope
 operation: the same IEEE subtractions, divisions, products and square roots, and every sum
 added in numpy's order. ``np.add.reduce`` sums fewer than 8 numbers from left to right and 8
 to 128 numbers in 8 interleaved partial sums, added at the end in pairs
-(:func:`pairwise_sum`); the kernel covers up to 128 clusters and 128 features, the memory
-takes its numpy path beyond. ``tests/test_memory_speed_equivalence.py`` holds both paths to
-the digests of the code before either was optimised, and ``tests/test_memory.py`` compares
-them on random memories.
+(:func:`pairwise_sum`; numpy's own code, which ``tests/test_cluster_kernel.py`` checks against
+the installed numpy); the kernel covers up to 128 clusters and 128 features, the memory takes
+its numpy path beyond. ``tests/test_memory_speed_equivalence.py`` holds both paths to the
+digests of the code before either was optimised, and ``tests/test_cluster_kernel.py`` compares
+them on memories hypothesis makes up.
 
 :func:`cluster_slots` is plain Python, to read and to test; :func:`compiled` returns it compiled.
 Without numba (``pip install numba``; ``environment.txt`` pins it) :func:`compiled` returns

@@ -770,6 +770,11 @@ def _largest_remainder_shares(weights: list[float], total: int) -> list[int]:
 
 WEIGHTINGS = ("uniform", "normalised", "reciprocal")
 """How a :class:`ClusterMemory` shares a batch among its clusters (``weighting``)."""
+DISTANCES_ON = ("transition", "state")
+"""What a :class:`ClusterMemory` measures a new transition's distance on (``distance_on``)."""
+DISTANCE_SCALINGS = ("none", "standardised")
+"""Raw or standardised features for a :class:`ClusterMemory`'s distances (``distance_scaling``)."""
+
 _KERNEL_WEIGHTINGS = {
     "uniform": _cluster_kernel.UNIFORM,
     "normalised": _cluster_kernel.NORMALISED,
@@ -777,10 +782,6 @@ _KERNEL_WEIGHTINGS = {
 }
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
 _NO_STATE = np.zeros(0)  # what the kernel gets for a uniform weighting, which reads no state
-DISTANCES_ON = ("transition", "state")
-"""What a :class:`ClusterMemory` measures a new transition's distance on (``distance_on``)."""
-DISTANCE_SCALINGS = ("none", "standardised")
-"""Raw or standardised features for a :class:`ClusterMemory`'s distances (``distance_scaling``)."""
 
 
 class ClusterMemory:
@@ -1122,7 +1123,8 @@ class ClusterMemory:
                 )
                 if slots.size:
                     return self._storage.gather(slots)
-                # distances so large that their sum overflows: the numpy path decides
+                # The kernel leaves a batch to numpy where a sum of distances is not finite,
+                # which states in float32's range cannot cause; if it did, numpy would decide.
                 shares = _largest_remainder_shares(self._weights(current), batch_size)
                 return self._storage.gather(self._slots(shares, draws))
         shares = _largest_remainder_shares(self._weights(state), batch_size)
