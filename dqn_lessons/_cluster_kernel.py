@@ -1,5 +1,5 @@
-"""A compiled :meth:`ClusterMemory.sample <dqn_lessons.memory.ClusterMemory.sample>`: the same
-numbers, bit for bit, in one call.
+"""A compiled :meth:`ClusterMemory.sample <dqn_lessons.memory.ClusterMemory.sample>` and the
+nearest-centre search of ``ClusterMemory.add``: the same numbers, bit for bit, in one call each.
 
 ``ClusterMemory.sample`` turns the agent's state into a batch in five steps: the distance from
 the state to every centre, the clusters' weights, each cluster's integer share of the batch
@@ -20,9 +20,14 @@ its numpy path beyond. ``tests/test_memory_speed_equivalence.py`` holds both pat
 digests of the code before either was optimised, and ``tests/test_cluster_kernel.py`` compares
 them on memories hypothesis makes up.
 
-:func:`cluster_slots` is plain Python, to read and to test; :func:`compiled` returns it compiled.
-Without numba (``pip install numba``; ``environment.txt`` pins it) :func:`compiled` returns
-None and every batch takes the numpy path: the same numbers, more slowly.
+:func:`nearest_centre` does the same for ``ClusterMemory.add``: the squared distances from a new
+transition to the k centres and the nearest of them, in one compiled call instead of four numpy
+calls.
+
+:func:`cluster_slots` and :func:`nearest_centre` are plain Python, to read and to test;
+:func:`compiled` and :func:`compiled_nearest_centre` return them compiled.
+Without numba (``pip install numba``; ``environment.txt`` pins it) they return None and the
+memory takes its numpy path: the same numbers, more slowly.
 """
 
 from __future__ import annotations
@@ -40,6 +45,8 @@ __all__ = [
     "UNIFORM",
     "cluster_slots",
     "compiled",
+    "compiled_nearest_centre",
+    "nearest_centre",
     "pairwise_sum",
 ]
 
@@ -185,6 +192,40 @@ def cluster_slots(centres, current, scale, scaled, weighting, sizes_and_starts, 
     return slots
 
 
+def nearest_centre(centres, vector, scale, scaled):
+    """The cluster a new transition joins: the index of the centre nearest to ``vector``.
+
+    As :meth:`ClusterMemory.add <dqn_lessons.memory.ClusterMemory.add>`'s numpy line
+    ``argmin((((centres - vector) [/ scale]) ** 2).sum(axis=1))``: the same squared distances
+    (no square root, as there), the first of equal ones.
+
+    Args:
+        centres: (k, width) float64, every cluster's centre vector (``k, width <= 128``).
+        vector: (width,) float64, the new transition's vector.
+        scale: (width,) float64, what each feature's difference is divided by if ``scaled``.
+        scaled: bool, ``distance_scaling == "standardised"``.
+    """
+    k, width = centres.shape
+    squares = np.empty(width)
+    best, best_distance = 0, 0.0
+    for c in range(k):
+        for j in range(width):
+            difference = centres[c, j] - vector[j]
+            if scaled:
+                difference = difference / scale[j]
+            squares[j] = difference * difference
+        distance = pairwise_sum(squares, width)
+        if c == 0 or distance < best_distance:
+            best, best_distance = c, distance
+    return best
+
+
+@functools.cache
+def compiled_nearest_centre():
+    """:func:`nearest_centre` compiled by numba, or None (see :func:`compiled`)."""
+    return _compile(nearest_centre, "int64(float64[:, ::1], float64[::1], float64[::1], boolean)")
+
+
 @functools.cache
 def compiled():
     """:func:`cluster_slots` compiled by numba, or None if numba is not installed.
@@ -194,16 +235,27 @@ def compiled():
     so a machine compiles it once. One signature: arrays of any layout, as the memory's views
     are, and the state as float64, which is what numpy computes the distances in.
     """
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - the course's environment has numba
-        return None
-    jitted_sum = numba.njit("float64(float64[::1], int64)", cache=True)(pairwise_sum)
-    # cluster_slots calls pairwise_sum by name: compile it with that name bound to the jitted sum.
-    namespace = {**globals(), "pairwise_sum": jitted_sum}
-    function = types.FunctionType(cluster_slots.__code__, namespace, "cluster_slots")
     signature = (
         "int64[::1](float64[:, :], float64[::1], float64[::1], boolean, int64, int64[:, :], "
         "float64[::1])"
     )
-    return numba.njit(signature, cache=True)(function)
+    return _compile(cluster_slots, signature)
+
+
+@functools.cache
+def _compiled_sum():
+    import numba
+
+    return numba.njit("float64(float64[::1], int64)", cache=True)(pairwise_sum)
+
+
+def _compile(function, signature: str):
+    """``function`` compiled for ``signature`` (cached on disk by numba), or None without numba."""
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - the course's environment has numba
+        return None
+    # The kernels call pairwise_sum by name: compile them with that name bound to the jitted sum.
+    namespace = {**globals(), "pairwise_sum": _compiled_sum()}
+    copy = types.FunctionType(function.__code__, namespace, function.__name__)
+    return numba.njit(signature, cache=True)(copy)

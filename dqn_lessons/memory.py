@@ -806,7 +806,7 @@ class ClusterMemory:
     ``batch_size`` transitions; within a cluster the draws are uniform with replacement.
     :meth:`sample` spells these steps out in numpy; with numba installed it runs them as one
     compiled function instead (``dqn_lessons._cluster_kernel``), which gives the same batches
-    bit for bit, about four times faster.
+    bit for bit, about three times faster; :meth:`add` finds the nearest centre the same way.
 
     Raw Euclidean distances let the features with the largest spread decide (on CartPole the
     velocities). ``distance_scaling="standardised"`` divides every feature by its running
@@ -880,8 +880,9 @@ class ClusterMemory:
         self.distance_on = distance_on
         self.distance_scaling = distance_scaling
         self.cluster_capacity = capacity // self.n_clusters
-        # dqn_lessons._cluster_kernel draws the batches of at most 128 clusters and features
-        self._fits_kernel = max(self.n_clusters, self.state_dim) <= _cluster_kernel.MAX_ITEMS
+        # dqn_lessons._cluster_kernel sums at most 128 numbers (clusters, or a vector's features)
+        width = 2 * self.state_dim + 3 if distance_on == "transition" else self.state_dim
+        self._fits_kernel = max(self.n_clusters, width) <= _cluster_kernel.MAX_ITEMS
         self.capacity = self.n_clusters * self.cluster_capacity
         self._rng = as_generator(seed)
         # Cluster c owns the slots c * cluster_capacity ... (c + 1) * cluster_capacity - 1.
@@ -892,8 +893,7 @@ class ClusterMemory:
         self._sizes_and_starts[1] = np.arange(self.n_clusters) * self.cluster_capacity
         self._oldest = np.zeros(self.n_clusters, dtype=np.int64)  # position of each centre
         self._open = 0  # clusters opened so far; clusters 0 .. _open - 1 are non-empty
-        # The flattened vector distances are measured on: (s, a, r, s', terminated) or s.
-        width = 2 * self.state_dim + 3 if distance_on == "transition" else self.state_dim
+        # The flattened vector distances are measured on: (s, a, r, s', terminated) or s (width).
         self._vectors = np.zeros((self.capacity, width), dtype=np.float64)  # one per slot
         self._centre_vectors = np.zeros((self.n_clusters, width), dtype=np.float64)  # cached
         # Running statistics of every vector added (Welford), kept for "standardised" only.
@@ -1019,6 +1019,9 @@ class ClusterMemory:
             self._open += 1
             self._centre_vectors[cluster] = vector
             self._make_views()
+        elif self._fits_kernel and (nearest := _cluster_kernel.compiled_nearest_centre()):
+            # the same as the numpy lines below, in one compiled call
+            cluster = nearest(self._centre_vectors, vector, self._scale, standardised)
         elif not standardised:  # distances to all k centres in one expression, then the nearest
             cluster = int(np.argmin(((self._centre_vectors - vector) ** 2).sum(axis=1)))
         else:  # the same on standardised features

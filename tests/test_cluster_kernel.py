@@ -23,9 +23,27 @@ PROPERTY = settings(max_examples=150, deadline=None)
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 
 
-def test_the_course_environment_compiles_the_kernel():
+def test_the_course_environment_compiles_the_kernels():
     # environment.txt pins numba: without it every batch would take the slower numpy path.
     assert compiled() is not None
+    assert _cluster_kernel.compiled_nearest_centre() is not None
+
+
+def test_the_python_and_compiled_nearest_centres_agree_with_numpys_argmin():
+    rng = np.random.default_rng(4)
+    nearest = _cluster_kernel.compiled_nearest_centre()
+    for _ in range(2000):
+        k, width = int(rng.integers(1, 20)), int(rng.integers(1, 20))
+        grid = rng.random() < 0.5  # many exact ties between distances
+        centres = rng.integers(-2, 3, (k, width)) * 0.5 if grid else rng.normal(size=(k, width))
+        vector = rng.integers(-2, 3, width) * 0.5 if grid else rng.normal(size=width)
+        centres, vector = centres.astype(np.float64), vector.astype(np.float64)
+        scale = rng.random(width) + 0.01
+        for scaled in (False, True):
+            difference = (centres - vector) / scale if scaled else centres - vector
+            expected = int(np.argmin((difference**2).sum(axis=1)))
+            assert _cluster_kernel.nearest_centre(centres, vector, scale, scaled) == expected
+            assert nearest(centres, vector, scale, scaled) == expected
 
 
 @PROPERTY
@@ -142,6 +160,9 @@ def test_memories_beyond_the_kernels_size_take_the_numpy_path():
     assert not wide._fits_kernel
     assert ClusterMemory(400, 2, MAX_ITEMS, seed=0)._fits_kernel
     assert not ClusterMemory(400, MAX_ITEMS + 1, 2, seed=0)._fits_kernel
+    # a transition's vector has 2 d + 3 features: d = 63 makes 129
+    assert not ClusterMemory(400, 63, 2, seed=0)._fits_kernel
+    assert ClusterMemory(400, 63, 2, distance_on="state", seed=0)._fits_kernel
     for i in range(300):
         wide.add([i, -i], 0, 0.0, [0.0, 0.0], False)
     assert wide.sample(64, state=np.array([3.0, -3.0], np.float32)).states.shape == (64, 2)
