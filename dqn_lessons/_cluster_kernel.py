@@ -51,7 +51,7 @@ __all__ = [
 ]
 
 MAX_ITEMS = 128
-"""The most clusters, and the most state features, :func:`cluster_slots` sums (numpy's block)."""
+"""The most numbers a kernel adds in one sum (clusters, or a vector's features): numpy's block."""
 
 UNIFORM, NORMALISED, RECIPROCAL = 0, 1, 2
 """``weighting`` codes of :func:`cluster_slots` (the names of ``memory.WEIGHTINGS``)."""
