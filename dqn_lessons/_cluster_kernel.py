@@ -48,6 +48,7 @@ __all__ = [
     "compiled_nearest_centre",
     "nearest_centre",
     "pairwise_sum",
+    "squared_distance",
 ]
 
 MAX_ITEMS = 128
@@ -96,6 +97,20 @@ def pairwise_sum(values: np.ndarray, n: int) -> float:
     return total
 
 
+def squared_distance(centres, c, point, scale, scaled, squares) -> float:
+    """``sum(((centres[c] - point) [/ scale]) ** 2)`` as numpy computes it, row by row.
+
+    ``squares`` is a scratch array of ``len(point)`` float64, overwritten.
+    """
+    d = point.shape[0]
+    for j in range(d):
+        difference = centres[c, j] - point[j]
+        if scaled:
+            difference = difference / scale[j]
+        squares[j] = difference * difference
+    return pairwise_sum(squares, d)
+
+
 def cluster_slots(centres, current, scale, scaled, weighting, sizes_and_starts, draws):
     """The storage slots of one :meth:`ClusterMemory.sample` batch, or an empty array where the
     numpy path must decide: where the distances' sum, or the reciprocals', is not finite (a
@@ -124,12 +139,7 @@ def cluster_slots(centres, current, scale, scaled, weighting, sizes_and_starts, 
         distances = np.empty(k)
         squares = np.empty(d)
         for c in range(k):
-            for j in range(d):
-                difference = centres[c, j] - current[j]
-                if scaled:
-                    difference = difference / scale[j]
-                squares[j] = difference * difference
-            distances[c] = math.sqrt(pairwise_sum(squares, d))
+            distances[c] = math.sqrt(squared_distance(centres, c, current, scale, scaled, squares))
         # Step 2: weights, as memory._normalised_weights and memory._reciprocal_weights.
         if weighting == NORMALISED:
             total = pairwise_sum(distances, k)
@@ -209,12 +219,7 @@ def nearest_centre(centres, vector, scale, scaled):
     squares = np.empty(width)
     best, best_distance = 0, 0.0
     for c in range(k):
-        for j in range(width):
-            difference = centres[c, j] - vector[j]
-            if scaled:
-                difference = difference / scale[j]
-            squares[j] = difference * difference
-        distance = pairwise_sum(squares, width)
+        distance = squared_distance(centres, c, vector, scale, scaled, squares)
         if c == 0 or distance < best_distance:
             best, best_distance = c, distance
     return best
@@ -243,10 +248,18 @@ def compiled():
 
 
 @functools.cache
-def _compiled_sum():
+def _compiled_helpers() -> dict:
+    """The helpers the kernels call by name, compiled: pairwise_sum, then squared_distance."""
     import numba
 
-    return numba.njit("float64(float64[::1], int64)", cache=True)(pairwise_sum)
+    jitted_sum = numba.njit("float64(float64[::1], int64)", cache=True)(pairwise_sum)
+    namespace = {**globals(), "pairwise_sum": jitted_sum}
+    copy = types.FunctionType(squared_distance.__code__, namespace, "squared_distance")
+    distance = numba.njit(
+        "float64(float64[:, :], int64, float64[::1], float64[::1], boolean, float64[::1])",
+        cache=True,
+    )(copy)
+    return {"pairwise_sum": jitted_sum, "squared_distance": distance}
 
 
 def _compile(function, signature: str):
@@ -255,7 +268,8 @@ def _compile(function, signature: str):
         import numba
     except ImportError:  # pragma: no cover - the course's environment has numba
         return None
-    # The kernels call pairwise_sum by name: compile them with that name bound to the jitted sum.
-    namespace = {**globals(), "pairwise_sum": _compiled_sum()}
+    # The kernels call their helpers by name: compile them with those names bound to the
+    # compiled helpers.
+    namespace = {**globals(), **_compiled_helpers()}
     copy = types.FunctionType(function.__code__, namespace, function.__name__)
     return numba.njit(signature, cache=True)(copy)
