@@ -112,3 +112,13 @@ def test_the_fresh_follow_ups_readme_states_its_verdicts():
     assert f"(+{seen.difference:.1f} there)" in text
     gap = np.mean(readme._fresh("lunarlander_per")) - np.mean(readme._fresh("lunarlander_uniform"))
     assert f"({readme._minus(gap)} [" in text
+
+
+def test_readme_counts_the_pins_of_environment_txt():
+    pins = [
+        line
+        for line in (readme.ROOT / "environment.txt").read_text().splitlines()
+        if "==" in line and not line.lstrip().startswith("#")
+    ]
+    text = readme.README.read_text()
+    assert f"`environment.txt` pins the {len(pins)} packages the course names itself" in text
