@@ -250,26 +250,29 @@ def compiled():
 @functools.cache
 def _compiled_helpers() -> dict:
     """The helpers the kernels call by name, compiled: pairwise_sum, then squared_distance."""
-    import numba
-
-    jitted_sum = numba.njit("float64(float64[::1], int64)", cache=True)(pairwise_sum)
-    namespace = {**globals(), "pairwise_sum": jitted_sum}
-    copy = types.FunctionType(squared_distance.__code__, namespace, "squared_distance")
-    distance = numba.njit(
+    total = _jit(pairwise_sum, "float64(float64[::1], int64)")
+    distance = _jit(
+        squared_distance,
         "float64(float64[:, :], int64, float64[::1], float64[::1], boolean, float64[::1])",
-        cache=True,
-    )(copy)
-    return {"pairwise_sum": jitted_sum, "squared_distance": distance}
+        {"pairwise_sum": total},
+    )
+    return {"pairwise_sum": total, "squared_distance": distance}
 
 
 def _compile(function, signature: str):
     """``function`` compiled for ``signature`` (cached on disk by numba), or None without numba."""
     try:
-        import numba
+        import numba  # noqa: F401 (only whether it is there)
     except ImportError:  # pragma: no cover - the course's environment has numba
         return None
-    # The kernels call their helpers by name: compile them with those names bound to the
-    # compiled helpers.
-    namespace = {**globals(), **_compiled_helpers()}
+    return _jit(function, signature, _compiled_helpers())
+
+
+def _jit(function, signature: str, helpers: dict | None = None):
+    """numba's compilation of ``function``, with the names in ``helpers`` bound to them: the
+    kernels call their helpers by name, and compiled code can only call compiled helpers."""
+    import numba
+
+    namespace = {**globals(), **(helpers or {})}
     copy = types.FunctionType(function.__code__, namespace, function.__name__)
     return numba.njit(signature, cache=True)(copy)

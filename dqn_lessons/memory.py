@@ -1117,7 +1117,7 @@ class ClusterMemory:
                 draws = self._rng.random(batch_size)
                 slots = kernel(
                     self._open_centre_states,
-                    current.astype(np.float64),
+                    np.asarray(current, dtype=np.float64),  # (float32 -> float64)
                     self._scale,
                     self.distance_scaling == "standardised",
                     _KERNEL_WEIGHTINGS[self.weighting],
